@@ -1,0 +1,1 @@
+"""The model core: kinematics, dynamics, master arm, parameters (numpy, batched)."""

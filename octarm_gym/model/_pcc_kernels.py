@@ -1,0 +1,470 @@
+"""Compiled kernels of the planar PCC model (MODEL.md section 3), shared by kinematics and dynamics.
+
+One routine, :func:`point_terms`, gives the world position, the Jacobian and its time
+derivative of any material point ``u in [0, 1]`` of section ``i`` of a planar
+constant-curvature arm. Kinematics evaluates it at section tips and along the backbone;
+dynamics evaluates it at Gauss-Legendre nodes and integrates ``J^T J`` and ``J^T Jdot``.
+
+Geometry, thesis (2.5), (2.7), (2.12): the point sits at local arc length ``l = u*s_i`` and
+local angle ``a = u*k_i*s_i``; its offset from the section base is ``l * F(a)`` with
+``F(a) = ((1 - cos a)/a, sin a/a)``, rotated by ``R(Theta_{i-1})``, ``Theta_j = sum k s``.
+``F``, ``F'``, ``F''`` use a series branch for ``|a| < 0.5``, so everything is exact and
+finite at ``k = 0``. Derivatives use the rigid-body trick: changing section j's variables
+moves its tip ``P_j`` and rotates everything downstream about ``P_j`` by
+``dTheta_j = k_j ds_j + s_j dk_j``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+_SERIES_BRANCH = 0.5
+_NT = 9  # series terms: truncation error < 1e-18 at |a| < 0.5
+
+
+def _series_coefficients() -> np.ndarray:
+    """Coefficients (in powers of a) of F, F', F'' as polynomials in x = a^2 (see module doc)."""
+    c = np.zeros((6, _NT))
+    f = math.factorial
+    for j in range(_NT):
+        sign = (-1.0) ** j
+        c[0, j] = sign / f(2 * j + 2)                      # f1 / a
+        c[1, j] = sign / f(2 * j + 1)                      # f2
+        c[2, j] = sign * (2 * j + 1) / f(2 * j + 2)        # f1'
+        jj = j + 1
+        sign1 = (-1.0) ** jj
+        c[3, j] = sign1 * (2 * jj) / f(2 * jj + 1)                    # f2' / a
+        c[4, j] = sign1 * (2 * jj + 1) * (2 * jj) / f(2 * jj + 2)     # f1'' / a
+        c[5, j] = sign1 * (2 * jj) * (2 * jj - 1) / f(2 * jj + 1)     # f2''
+    return c
+
+
+_C = _series_coefficients()
+
+
+@njit(cache=True, inline="always")
+def _horner(row: int, x: float) -> float:
+    acc = 0.0
+    for j in range(_NT - 1, -1, -1):
+        acc = acc * x + _C[row, j]
+    return acc
+
+
+@njit(cache=True)
+def shape_functions(a: float) -> tuple[float, float, float, float, float, float]:
+    """``f1, f2, f1', f2', f1'', f2''`` of ``F(a) = ((1-cos a)/a, sin a/a)``, exact at 0."""
+    if abs(a) < _SERIES_BRANCH:
+        x = a * a
+        return (a * _horner(0, x), _horner(1, x), _horner(2, x),
+                a * _horner(3, x), a * _horner(4, x), _horner(5, x))
+    ca = math.cos(a)
+    sa = math.sin(a)
+    a2 = a * a
+    a3 = a2 * a
+    return ((1.0 - ca) / a, sa / a, (a * sa - 1.0 + ca) / a2, (a * ca - sa) / a2,
+            (a2 * ca - 2.0 * a * sa + 2.0 - 2.0 * ca) / a3,
+            (-a2 * sa - 2.0 * a * ca + 2.0 * sa) / a3)
+
+
+@njit(cache=True)
+def section_frames(q: np.ndarray, qd: np.ndarray, tips: np.ndarray, tip_vel: np.ndarray,
+                   theta: np.ndarray, theta_dot: np.ndarray,
+                   tip_jac: np.ndarray, tip_jac_dot: np.ndarray) -> None:
+    """Fill the tips ``P_i`` (n, 2), their velocities, ``Theta_i``, ``dTheta_i/dt`` (n,),
+    and the tip Jacobians ``(n, 2, 2n)`` and their time derivatives, thesis (2.12)."""
+    n = q.shape[0] // 2
+    for i in range(n):
+        point_terms(q, qd, i, 1.0, tips, tip_vel, theta, theta_dot,
+                    tip_jac[i], tip_jac_dot[i], tips[i], tip_vel[i])
+        s = q[2 * i]
+        k = q[2 * i + 1]
+        prev = theta[i - 1] if i > 0 else 0.0
+        prev_d = theta_dot[i - 1] if i > 0 else 0.0
+        theta[i] = prev + k * s
+        theta_dot[i] = prev_d + qd[2 * i + 1] * s + k * qd[2 * i]
+
+
+@njit(cache=True)
+def point_terms(q: np.ndarray, qd: np.ndarray, i: int, u: float,
+                tips: np.ndarray, tip_vel: np.ndarray, theta: np.ndarray, theta_dot: np.ndarray,
+                jac: np.ndarray, jac_dot: np.ndarray, pos: np.ndarray, vel: np.ndarray) -> None:
+    """Position ``pos`` (2,), velocity ``vel``, Jacobian ``jac`` (2, 2n) and ``jac_dot`` of the
+    point at material coordinate ``u`` of section ``i``. Needs the frames of sections ``< i``."""
+    ndof = q.shape[0]
+    for r in range(2):
+        for c in range(ndof):
+            jac[r, c] = 0.0
+            jac_dot[r, c] = 0.0
+    s = q[2 * i]
+    k = q[2 * i + 1]
+    sd = qd[2 * i]
+    kd = qd[2 * i + 1]
+    th0 = theta[i - 1] if i > 0 else 0.0
+    th0d = theta_dot[i - 1] if i > 0 else 0.0
+    p0x = tips[i - 1, 0] if i > 0 else 0.0
+    p0z = tips[i - 1, 1] if i > 0 else 0.0
+    c0 = math.cos(th0)
+    s0 = math.sin(th0)
+    a = u * k * s
+    ad = u * (kd * s + k * sd)
+    l = u * s
+    ld = u * sd
+    f1, f2, g1, g2, h1, h2 = shape_functions(a)
+    # offset R(th0) l F(a); R(t)(x, z) = (c x + s z, -s x + c z)
+    ox = l * f1
+    oz = l * f2
+    pos[0] = p0x + c0 * ox + s0 * oz
+    pos[1] = p0z - s0 * ox + c0 * oz
+    # own columns: d/ds = u T(th0 + a), d/dk = R(th0) l^2 F'(a)
+    tx = math.sin(th0 + a)
+    tz = math.cos(th0 + a)
+    jac[0, 2 * i] = u * tx
+    jac[1, 2 * i] = u * tz
+    wx = l * l * g1
+    wz = l * l * g2
+    rwx = c0 * wx + s0 * wz
+    rwz = -s0 * wx + c0 * wz
+    jac[0, 2 * i + 1] = rwx
+    jac[1, 2 * i + 1] = rwz
+    # upstream columns: ds_j -> T_j + k_j E(x - P_j), dk_j -> R(Th_{j-1}) s_j^2 F'(th_j) + s_j E(x - P_j)
+    # with E(v) = (v_z, -v_x) the derivative of the planar rotation
+    for j in range(i):
+        sj = q[2 * j]
+        kj = q[2 * j + 1]
+        dx = pos[0] - tips[j, 0]
+        dz = pos[1] - tips[j, 1]
+        jac[0, 2 * j] = math.sin(theta[j]) + kj * dz
+        jac[1, 2 * j] = math.cos(theta[j]) - kj * dx
+        tjm = theta[j - 1] if j > 0 else 0.0
+        _, _, gj1, gj2, _, _ = shape_functions(kj * sj)
+        cj = math.cos(tjm)
+        sn = math.sin(tjm)
+        vx = sj * sj * gj1
+        vz = sj * sj * gj2
+        jac[0, 2 * j + 1] = cj * vx + sn * vz + sj * dz
+        jac[1, 2 * j + 1] = -sn * vx + cj * vz - sj * dx
+    # velocity of the point
+    vx_ = 0.0
+    vz_ = 0.0
+    for c in range(2 * (i + 1)):
+        vx_ += jac[0, c] * qd[c]
+        vz_ += jac[1, c] * qd[c]
+    vel[0] = vx_
+    vel[1] = vz_
+    # time derivatives of the own columns
+    tha = th0d + ad
+    jac_dot[0, 2 * i] = u * tz * tha
+    jac_dot[1, 2 * i] = -u * tx * tha
+    # d/dt [R(th0) l^2 F'(a)] = th0d E R(..) + R(th0)(2 l ld F'(a) + l^2 F''(a) ad)
+    wdx = 2.0 * l * ld * g1 + l * l * h1 * ad
+    wdz = 2.0 * l * ld * g2 + l * l * h2 * ad
+    jac_dot[0, 2 * i + 1] = th0d * rwz + c0 * wdx + s0 * wdz
+    jac_dot[1, 2 * i + 1] = -th0d * rwx - s0 * wdx + c0 * wdz
+    for j in range(i):
+        sj = q[2 * j]
+        kj = q[2 * j + 1]
+        sjd = qd[2 * j]
+        kjd = qd[2 * j + 1]
+        dx = pos[0] - tips[j, 0]
+        dz = pos[1] - tips[j, 1]
+        dvx = vel[0] - tip_vel[j, 0]
+        dvz = vel[1] - tip_vel[j, 1]
+        thj = theta[j]
+        thjd = theta_dot[j]
+        jac_dot[0, 2 * j] = math.cos(thj) * thjd + kjd * dz + kj * dvz
+        jac_dot[1, 2 * j] = -math.sin(thj) * thjd - kjd * dx - kj * dvx
+        tjm = theta[j - 1] if j > 0 else 0.0
+        tjmd = theta_dot[j - 1] if j > 0 else 0.0
+        _, _, gj1, gj2, hj1, hj2 = shape_functions(kj * sj)
+        cj = math.cos(tjm)
+        sn = math.sin(tjm)
+        vx = sj * sj * gj1
+        vz = sj * sj * gj2
+        rvx = cj * vx + sn * vz
+        rvz = -sn * vx + cj * vz
+        thjd_local = kjd * sj + kj * sjd
+        vdx = 2.0 * sj * sjd * gj1 + sj * sj * hj1 * thjd_local
+        vdz = 2.0 * sj * sjd * gj2 + sj * sj * hj2 * thjd_local
+        jac_dot[0, 2 * j + 1] = tjmd * rvz + cj * vdx + sn * vdz + sjd * dz + sj * dvz
+        jac_dot[1, 2 * j + 1] = -tjmd * rvx - sn * vdx + cj * vdz - sjd * dx - sj * dvx
+
+
+@njit(cache=True)
+def points_batch(Q: np.ndarray, QD: np.ndarray, sections: np.ndarray, us: np.ndarray,
+                 pos: np.ndarray, jac: np.ndarray, jac_dot: np.ndarray) -> None:
+    """Batched positions ``(B, P, 2)``, Jacobians ``(B, P, 2, 2n)`` and their derivatives of the
+    points ``(sections[p], us[p])``."""
+    B, ndof = Q.shape
+    n = ndof // 2
+    tips = np.empty((n, 2))
+    tip_vel = np.empty((n, 2))
+    theta = np.empty(n)
+    theta_dot = np.empty(n)
+    tjac = np.empty((n, 2, ndof))
+    tjacd = np.empty((n, 2, ndof))
+    vel = np.empty(2)
+    for b in range(B):
+        section_frames(Q[b], QD[b], tips, tip_vel, theta, theta_dot, tjac, tjacd)
+        for p in range(sections.shape[0]):
+            point_terms(Q[b], QD[b], sections[p], us[p], tips, tip_vel, theta, theta_dot,
+                        jac[b, p], jac_dot[b, p], pos[b, p], vel)
+
+
+@njit(cache=True)
+def lagrangian_terms(q: np.ndarray, qd: np.ndarray, mass: np.ndarray, inertia: np.ndarray,
+                     gravity: np.ndarray, nodes: np.ndarray, weights: np.ndarray,
+                     M: np.ndarray, C: np.ndarray, G: np.ndarray,
+                     tips: np.ndarray, tip_vel: np.ndarray, theta: np.ndarray,
+                     theta_dot: np.ndarray, tjac: np.ndarray, tjacd: np.ndarray,
+                     jac: np.ndarray, jac_dot: np.ndarray, pos: np.ndarray,
+                     vel: np.ndarray) -> float:
+    """Fill ``M``, ``C`` (thesis (3.3), Remark 3: ``Mdot - 2C`` skew) and ``G`` by
+    Gauss-Legendre quadrature over ``u``; return the gravitational potential.
+
+    ``M = sum_i m_i int (J^T J + (r_i^2/4) j_th^T j_th) du``, ``C`` likewise with ``Jdot``,
+    ``G = -sum_i m_i int J^T g du``; ``inertia[i] = r_i^2/4`` (rotary inertia, MODEL.md 3).
+    """
+    ndof = q.shape[0]
+    n = ndof // 2
+    for r in range(ndof):
+        G[r] = 0.0
+        for c in range(ndof):
+            M[r, c] = 0.0
+            C[r, c] = 0.0
+    section_frames(q, qd, tips, tip_vel, theta, theta_dot, tjac, tjacd)
+    gx = gravity[0]
+    gz = gravity[1]
+    v_grav = 0.0
+    for i in range(n):
+        m = mass[i]
+        ncol = 2 * (i + 1)
+        rot = inertia[i]
+        for p in range(nodes.shape[0]):
+            u = nodes[p]
+            w = weights[p] * m
+            point_terms(q, qd, i, u, tips, tip_vel, theta, theta_dot, jac, jac_dot, pos, vel)
+            v_grav -= w * (gx * pos[0] + gz * pos[1])
+            for r in range(ncol):
+                j0 = jac[0, r]
+                j1 = jac[1, r]
+                G[r] -= w * (j0 * gx + j1 * gz)
+                for c in range(ncol):
+                    M[r, c] += w * (j0 * jac[0, c] + j1 * jac[1, c])
+                    C[r, c] += w * (j0 * jac_dot[0, c] + j1 * jac_dot[1, c])
+            if rot > 0.0:
+                # tangent angle Theta_i(u) = Theta_{i-1} + u k_i s_i: gradient j_th, rate j_th_dot
+                wr = w * rot
+                for r in range(ncol):
+                    jr, jrd = _angle_grad(q, qd, i, u, r)
+                    for c in range(ncol):
+                        jc, jcd = _angle_grad(q, qd, i, u, c)
+                        M[r, c] += wr * jr * jc
+                        C[r, c] += wr * jr * jcd
+    return v_grav
+
+
+@njit(cache=True, inline="always")
+def _angle_grad(q: np.ndarray, qd: np.ndarray, i: int, u: float, col: int) -> tuple[float, float]:
+    """d Theta_i(u) / d q_col and its time derivative."""
+    j = col // 2
+    f = u if j == i else 1.0
+    if col % 2 == 0:  # s_j column: k_j
+        return f * q[2 * j + 1], f * qd[2 * j + 1]
+    return f * q[2 * j], f * qd[2 * j]
+
+
+@njit(cache=True)
+def elastic_terms(q: np.ndarray, ke: np.ndarray, kb: np.ndarray, s0: np.ndarray,
+                  B: np.ndarray, E: np.ndarray) -> float:
+    """Bending ``B`` and extension ``E`` forces, the gradient of
+    ``V_e = sum 1/2 ke (s - s0)^2 + 1/2 (kb/s0) (s k)^2`` (MODEL.md 3); returns ``V_e``."""
+    n = q.shape[0] // 2
+    v = 0.0
+    for i in range(n):
+        s = q[2 * i]
+        k = q[2 * i + 1]
+        c = kb[i] / s0[i]
+        ds = s - s0[i]
+        E[2 * i] = ke[i] * ds
+        E[2 * i + 1] = 0.0
+        B[2 * i] = c * s * k * k
+        B[2 * i + 1] = c * s * s * k
+        v += 0.5 * ke[i] * ds * ds + 0.5 * c * (s * k) ** 2
+    return v
+
+
+@njit(cache=True)
+def cholesky_solve(A: np.ndarray, b: np.ndarray, L: np.ndarray, out: np.ndarray) -> bool:
+    """Solve ``A x = b`` for symmetric positive definite ``A`` (returns False if not PD)."""
+    n = A.shape[0]
+    for i in range(n):
+        for j in range(i + 1):
+            acc = A[i, j]
+            for k in range(j):
+                acc -= L[i, k] * L[j, k]
+            if i == j:
+                if not acc > 0.0:
+                    return False
+                L[i, i] = math.sqrt(acc)
+            else:
+                L[i, j] = acc / L[j, j]
+    for i in range(n):
+        acc = b[i]
+        for k in range(i):
+            acc -= L[i, k] * out[k]
+        out[i] = acc / L[i, i]
+    for i in range(n - 1, -1, -1):
+        acc = out[i]
+        for k in range(i + 1, n):
+            acc -= L[k, i] * out[k]
+        out[i] = acc / L[i, i]
+    return True
+
+
+
+
+@njit(cache=True)
+def _alloc(n: int):
+    ndof = 2 * n
+    return (np.empty((ndof, ndof)), np.empty((ndof, ndof)), np.empty(ndof),
+            np.empty((n, 2)), np.empty((n, 2)), np.empty(n), np.empty(n),
+            np.empty((n, 2, ndof)), np.empty((n, 2, ndof)), np.empty((2, ndof)),
+            np.empty((2, ndof)), np.empty(2), np.empty(2), np.empty(ndof), np.empty(ndof),
+            np.empty((ndof, ndof)), np.empty(ndof))
+
+
+@njit(cache=True)
+def _accel(q, qd, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes, weights, ws,
+           qdd) -> bool:
+    """``qdd = M^-1 (tau - C qd - G - B - E - D qd)``, thesis (3.3). Returns False if ``M``
+    is not positive definite (a degenerate state)."""
+    (M, C, G, tips, tip_vel, theta, theta_dot, tjac, tjacd, jac, jac_dot, pos, vel,
+     Bv, Ev, L, rhs) = ws
+    lagrangian_terms(q, qd, mass, inertia, gravity, nodes, weights, M, C, G, tips, tip_vel,
+                     theta, theta_dot, tjac, tjacd, jac, jac_dot, pos, vel)
+    elastic_terms(q, ke, kb, s0, Bv, Ev)
+    ndof = q.shape[0]
+    for r in range(ndof):
+        acc = tau[r] - G[r] - Bv[r] - Ev[r] - damping[r] * qd[r]
+        for c in range(ndof):
+            acc -= C[r, c] * qd[c]
+        rhs[r] = acc
+    return cholesky_solve(M, rhs, L, qdd)
+
+
+@njit(cache=True)
+def forward_dynamics_batch(Q, QD, TAU, mass, inertia, gravity, ke, kb, s0, damping, nodes,
+                           weights, QDD) -> None:
+    """Batched forward dynamics; rows whose ``M`` is not PD get NaN accelerations."""
+    B, ndof = Q.shape
+    ws = _alloc(ndof // 2)
+    for b in range(B):
+        if not _accel(Q[b], QD[b], TAU[b], mass, inertia, gravity, ke, kb, s0, damping,
+                      nodes, weights, ws, QDD[b]):
+            QDD[b, :] = np.nan
+
+
+@njit(cache=True)
+def terms_batch(Q, QD, mass, inertia, gravity, ke, kb, s0, nodes, weights,
+                Mo, Co, Go, Bo, Eo, Vg, Ve) -> None:
+    """Batched ``M, C, G, B, E`` and the potentials (gravity, elastic)."""
+    B, ndof = Q.shape
+    ws = _alloc(ndof // 2)
+    (M, C, G, tips, tip_vel, theta, theta_dot, tjac, tjacd, jac, jac_dot, pos, vel,
+     Bv, Ev, L, rhs) = ws
+    for b in range(B):
+        Vg[b] = lagrangian_terms(Q[b], QD[b], mass, inertia, gravity, nodes, weights,
+                                 Mo[b], Co[b], Go[b], tips, tip_vel, theta, theta_dot,
+                                 tjac, tjacd, jac, jac_dot, pos, vel)
+        Ve[b] = elastic_terms(Q[b], ke, kb, s0, Bo[b], Eo[b])
+
+
+STATUS_OK = 0
+STATUS_NONFINITE = 1
+STATUS_DEGENERATE = 2
+
+
+@njit(cache=True)
+def integrate_batch(Q, QD, TAU, dt, n_steps, method, mass, inertia, gravity, ke, kb, s0,
+                    damping, nodes, weights, status) -> None:
+    """Advance ``(Q, QD)`` in place by ``n_steps`` fixed steps of ``dt`` under constant ``TAU``.
+
+    ``method`` 0 = classical RK4, 1 = semi-implicit Euler (velocity first, then position with
+    the new velocity; symplectic for a constant mass matrix, first order here). A row that produces a
+    non-finite state or a non-PD mass matrix (e.g. ``s <= 0``) is frozen at its last finite
+    state and flagged in ``status`` (1 non-finite, 2 degenerate).
+    """
+    B, ndof = Q.shape
+    ws = _alloc(ndof // 2)
+    k1q = np.empty(ndof)
+    k1v = np.empty(ndof)
+    k2v = np.empty(ndof)
+    k3v = np.empty(ndof)
+    k4v = np.empty(ndof)
+    qt = np.empty(ndof)
+    vt = np.empty(ndof)
+    for b in range(B):
+        if status[b] != STATUS_OK:
+            continue
+        q = Q[b]
+        v = QD[b]
+        tau = TAU[b]
+        for _ in range(n_steps):
+            ok = True
+            if method == 0:
+                ok &= _accel(q, v, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes,
+                             weights, ws, k1v)
+                for r in range(ndof):
+                    k1q[r] = v[r]
+                    qt[r] = q[r] + 0.5 * dt * v[r]
+                    vt[r] = v[r] + 0.5 * dt * k1v[r]
+                ok &= _accel(qt, vt, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes,
+                             weights, ws, k2v)
+                # k2q = vt; stage 3
+                for r in range(ndof):
+                    k1q[r] += 2.0 * vt[r]
+                    qt[r] = q[r] + 0.5 * dt * vt[r]
+                    vt[r] = v[r] + 0.5 * dt * k2v[r]
+                ok &= _accel(qt, vt, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes,
+                             weights, ws, k3v)
+                for r in range(ndof):
+                    k1q[r] += 2.0 * vt[r]
+                    qt[r] = q[r] + dt * vt[r]
+                    vt[r] = v[r] + dt * k3v[r]
+                ok &= _accel(qt, vt, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes,
+                             weights, ws, k4v)
+                if not ok:
+                    status[b] = STATUS_DEGENERATE
+                    break
+                finite = True
+                for r in range(ndof):
+                    k1q[r] += vt[r]
+                    nq = q[r] + dt / 6.0 * k1q[r]
+                    nv = v[r] + dt / 6.0 * (k1v[r] + 2.0 * k2v[r] + 2.0 * k3v[r] + k4v[r])
+                    if not (math.isfinite(nq) and math.isfinite(nv)):
+                        finite = False
+                    qt[r] = nq
+                    vt[r] = nv
+            else:
+                ok = _accel(q, v, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes,
+                            weights, ws, k1v)
+                if not ok:
+                    status[b] = STATUS_DEGENERATE
+                    break
+                finite = True
+                for r in range(ndof):
+                    nv = v[r] + dt * k1v[r]
+                    nq = q[r] + dt * nv
+                    if not (math.isfinite(nq) and math.isfinite(nv)):
+                        finite = False
+                    qt[r] = nq
+                    vt[r] = nv
+            if not finite:
+                status[b] = STATUS_NONFINITE
+                break
+            for r in range(ndof):
+                q[r] = qt[r]
+                v[r] = vt[r]

@@ -1,0 +1,28 @@
+"""Shared fixtures: random configurations inside the default arm's limits."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from octarm_gym.model.dynamics import PlanarPCC
+from octarm_gym.model.params import default_params
+
+
+@pytest.fixture(scope="session")
+def params():
+    return default_params()
+
+
+@pytest.fixture(scope="session")
+def arm(params):
+    return PlanarPCC(params)
+
+
+def random_planar_q(rng: np.random.Generator, params, size=None, k_scale: float = 0.6):
+    """Random configurations (..., 2n) with lengths in [s_min, s_max] and |k| <= k_scale*k_max."""
+    n = params.n_sections
+    shape = (() if size is None else (size,)) + (n,)
+    s = rng.uniform(params.s_min, params.s_max, size=shape)
+    k = rng.uniform(-1, 1, size=shape) * params.k_max * k_scale
+    return np.stack([s, k], axis=-1).reshape(shape[:-1] + (2 * n,))

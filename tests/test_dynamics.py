@@ -1,0 +1,207 @@
+"""Planar PCC Lagrangian (MODEL.md 3): structure, energy, round trips, quadrature."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import random_planar_q
+
+from octarm_gym.model.dynamics import PlanarPCC, gauss_legendre_unit
+from octarm_gym.model.params import PlanarParams
+from octarm_gym.model.planar_kinematics import planar_points
+
+
+def fd(f, q, direction, h=1e-6):
+    return (f(q + h * direction) - f(q - h * direction)) / (2 * h)
+
+
+def test_mass_matrix_symmetric_positive_definite(arm, params):
+    rng = np.random.default_rng(0)
+    M = arm.mass_matrix(random_planar_q(rng, params, size=50, k_scale=1.0))
+    np.testing.assert_allclose(M, np.swapaxes(M, -1, -2), atol=1e-15)
+    assert np.all(np.linalg.eigvalsh(M) > 0)
+
+
+def test_mass_matrix_of_straight_section_is_analytic():
+    """One straight section: M_ss = m/3, M_kk = m s^4/20 (integrals of u^2 and (u^2 s^2/2)^2)."""
+    p = PlanarParams(mass=[2.0], s0=[0.4], ke=[1.0], kb=[1.0], damping_s=[0], damping_k=[0],
+                     radius=[0], s_min=[0.1], s_max=[1.0], k_max=[10], tau_s_max=[1],
+                     tau_k_max=[1])
+    M = PlanarPCC(p).mass_matrix(np.array([0.5, 0.0]))
+    np.testing.assert_allclose(M, [[2.0 / 3, 0.0], [0.0, 2.0 * 0.5**4 / 20]], atol=1e-15)
+
+
+def test_kinetic_energy_matches_finite_difference_velocities(arm, params):
+    """T = 1/2 qd^T M qd equals 1/2 sum m int |dp/dt|^2 with dp/dt from finite differences of
+    positions alone (an independent check of M)."""
+    rng = np.random.default_rng(1)
+    u, w = gauss_legendre_unit(40)
+    n = params.n_sections
+    secs = np.repeat(np.arange(n), u.size)
+    for q in random_planar_q(rng, params, size=5, k_scale=1.0):
+        qd = rng.normal(size=q.shape)
+        pos = lambda x: planar_points(x, secs, np.tile(u, n))[0]  # noqa: E731
+        v = fd(pos, q, qd).reshape(n, u.size, 2)
+        T_ref = 0.5 * np.sum(params.mass[:, None] * w[None, :] * np.sum(v**2, axis=-1))
+        np.testing.assert_allclose(arm.kinetic_energy(q, qd), T_ref, rtol=1e-8)
+
+
+def test_skew_symmetry_mdot_minus_2c(arm, params):
+    """thesis (3.4): xi^T (Mdot - 2C) xi = 0, Mdot from finite differences along qd."""
+    rng = np.random.default_rng(2)
+    for q in random_planar_q(rng, params, size=10, k_scale=1.0):
+        qd = rng.normal(size=q.shape)
+        Mdot = fd(arm.mass_matrix, q, qd)
+        S = Mdot - 2 * arm.coriolis_matrix(q, qd)
+        np.testing.assert_allclose(S, -S.T, atol=1e-7)
+        xi = rng.normal(size=q.shape)
+        assert abs(xi @ S @ xi) < 1e-7 * (1 + np.abs(S).max())
+
+
+def test_coriolis_equals_christoffel_form(arm, params):
+    """C qd from Christoffel symbols of finite-difference dM/dq (independent of Jdot)."""
+    rng = np.random.default_rng(3)
+    n = params.n_dof
+    for q in random_planar_q(rng, params, size=5, k_scale=1.0):
+        qd = rng.normal(size=n)
+        dM = np.stack([fd(arm.mass_matrix, q, np.eye(n)[k]) for k in range(n)], axis=-1)
+        # (C qd)_i = sum_jk (dM_ij/dq_k - 1/2 dM_jk/dq_i) qd_j qd_k
+        ref = np.einsum("ijk,j,k->i", dM, qd, qd) - 0.5 * np.einsum("jki,j,k->i", dM, qd, qd)
+        np.testing.assert_allclose(arm.coriolis_matrix(q, qd) @ qd, ref, atol=1e-6)
+
+
+def test_potential_forces_are_gradients(params):
+    arm = PlanarPCC(params.replace(gravity=[1.5, -9.81]))
+    rng = np.random.default_rng(4)
+    n = params.n_dof
+    for q in random_planar_q(rng, params, size=5, k_scale=1.0):
+        grad = np.array([fd(arm.potential_energy, q, np.eye(n)[k]) for k in range(n)])
+        np.testing.assert_allclose(arm.gravity(q) + arm.elastic_forces(q), grad, atol=1e-7)
+        np.testing.assert_allclose(arm.bending_forces(q) + arm.extension_forces(q),
+                                   arm.elastic_forces(q))
+
+
+def test_elastic_forces_vanish_at_rest(arm, params):
+    np.testing.assert_array_equal(arm.elastic_forces(params.q_rest), np.zeros(params.n_dof))
+
+
+@pytest.mark.parametrize("gravity", [[0.0, 0.0], [0.0, -9.81]])
+def test_energy_conserved_unforced_undamped(params, gravity):
+    """Relative energy drift < 1e-6 over 1 s with RK4 at 0.1 ms (MODEL.md 3)."""
+    arm = PlanarPCC(params.replace(gravity=gravity))
+    q0 = np.array([0.35, 1.0, 0.35, 2.0, 0.4, 3.0])
+    qd0 = np.array([0.05, 0.5, -0.05, 1.0, 0.05, -1.0])
+    e0 = arm.energy(q0, qd0)
+    q, qd, status = arm.step(q0, qd0, np.zeros(6), dt=1e-4, n_steps=10_000)
+    assert status == 0
+    assert np.linalg.norm(q - q0) > 1e-3  # it really moved
+    assert abs(arm.energy(q, qd) - e0) / abs(e0) < 1e-6
+
+
+def test_energy_with_rotary_inertia_conserved(params):
+    arm = PlanarPCC(params.replace(radius=[0.05, 0.04, 0.03]))
+    q0 = np.array([0.35, 1.0, 0.35, 2.0, 0.4, 3.0])
+    qd0 = np.array([0.05, 0.5, -0.05, 1.0, 0.05, -1.0])
+    q, qd, _ = arm.step(q0, qd0, np.zeros(6), dt=1e-4, n_steps=5000)
+    assert abs(arm.energy(q, qd) - arm.energy(q0, qd0)) / arm.energy(q0, qd0) < 1e-6
+    skew = fd(arm.mass_matrix, q0, qd0) - 2 * arm.coriolis_matrix(q0, qd0)
+    np.testing.assert_allclose(skew, -skew.T, atol=1e-7)
+
+
+def test_semi_implicit_euler_is_first_order(arm):
+    """Semi-implicit Euler: energy error shrinks linearly with dt (10x smaller dt, ~10x less)."""
+    q0 = np.array([0.35, 1.0, 0.35, 2.0, 0.4, 3.0])
+    e0 = arm.energy(q0, np.zeros(6))
+    errs = []
+    for dt in (1e-4, 1e-5):
+        q, qd, status = arm.step(q0, np.zeros(6), np.zeros(6), dt=dt, n_steps=round(0.5 / dt),
+                                 method="semi_implicit_euler")
+        assert status == 0
+        errs.append(abs(arm.energy(q, qd) - e0) / e0)
+    assert errs[0] < 3e-2
+    assert 5 < errs[0] / errs[1] < 20
+
+
+def test_damping_dissipates(params):
+    arm = PlanarPCC(params.replace(damping_s=[5.0] * 3, damping_k=[0.05] * 3))
+    q0 = np.array([0.35, 1.0, 0.35, 2.0, 0.4, 3.0])
+    q, qd, _ = arm.step(q0, np.zeros(6), np.zeros(6), dt=1e-3, n_steps=2000)
+    assert arm.energy(q, qd) < 0.5 * arm.energy(q0, np.zeros(6))
+
+
+def test_inverse_forward_dynamics_round_trip(arm, params):
+    rng = np.random.default_rng(5)
+    Q = random_planar_q(rng, params, size=20, k_scale=1.0)
+    QD = rng.normal(size=Q.shape)
+    TAU = rng.normal(size=Q.shape) * params.tau_max
+    QDD = arm.forward_dynamics(Q, QD, TAU)
+    np.testing.assert_allclose(arm.inverse_dynamics(Q, QD, QDD), TAU, rtol=1e-9, atol=1e-9)
+    # and equals the explicit formula M^-1 (tau - h)
+    ref = np.linalg.solve(arm.mass_matrix(Q), (TAU - arm.nonlinear_forces(Q, QD))[..., None])
+    np.testing.assert_allclose(QDD, ref[..., 0], rtol=1e-8, atol=1e-6)
+
+
+def test_batch_and_single_agree(arm, params):
+    rng = np.random.default_rng(6)
+    Q = random_planar_q(rng, params, size=6).reshape(2, 3, 6)
+    QD = rng.normal(size=Q.shape)
+    TAU = rng.normal(size=Q.shape)
+    batch = arm.forward_dynamics(Q, QD, TAU)
+    assert batch.shape == (2, 3, 6)
+    for idx in np.ndindex(2, 3):
+        np.testing.assert_array_equal(batch[idx], arm.forward_dynamics(Q[idx], QD[idx], TAU[idx]))
+        np.testing.assert_array_equal(arm.mass_matrix(Q)[idx], arm.mass_matrix(Q[idx]))
+    # broadcasting a single tau over a batch of states
+    np.testing.assert_allclose(arm.forward_dynamics(Q, QD, TAU[0, 0]),
+                               arm.forward_dynamics(Q, QD, np.broadcast_to(TAU[0, 0], Q.shape)))
+
+
+def test_quadrature_converges(params):
+    """8 nodes per section already agree with a 48-node reference to ~1e-10 (relative)."""
+    ref, coarse = PlanarPCC(params, n_nodes=48), PlanarPCC(params, n_nodes=8)
+    rng = np.random.default_rng(7)
+    Q = random_planar_q(rng, params, size=20, k_scale=1.0)
+    QD = rng.normal(size=Q.shape)
+    err8 = np.abs(coarse.mass_matrix(Q) - ref.mass_matrix(Q)).max() / np.abs(ref.mass_matrix(Q)).max()
+    errs = [np.abs(PlanarPCC(params, n_nodes=m).coriolis_matrix(Q, QD)
+                   - ref.coriolis_matrix(Q, QD)).max() for m in (2, 4, 8)]
+    assert err8 < 1e-10
+    assert errs[0] > errs[1] > errs[2]
+
+
+def test_continuity_through_zero_curvature(arm):
+    q0 = np.array([0.38, 0.0, 0.34, 0.0, 0.38, 0.0])
+    qd = np.array([0.1, 1.0, -0.1, 2.0, 0.1, -1.0])
+    for eps in (1e-9, -1e-9):
+        q = q0 + eps * np.array([0, 1, 0, 1, 0, 1])
+        np.testing.assert_allclose(arm.mass_matrix(q), arm.mass_matrix(q0), atol=1e-9)
+        # Lipschitz through k = 0 (a 1/k term would blow up here)
+        change = arm.forward_dynamics(q, qd, np.zeros(6)) - arm.forward_dynamics(q0, qd, np.zeros(6))
+        assert np.abs(change).max() < 1e4 * abs(eps)
+    assert np.all(np.isfinite(arm.forward_dynamics(q0, qd, np.zeros(6))))
+
+
+def test_divergence_is_flagged_not_raised(arm):
+    q = np.array([[0.35, 1.0, 0.35, 2.0, 0.4, 3.0], [0.35, 1.0, -0.01, 2.0, 0.4, 3.0]])
+    q1, qd1, status = arm.step(q, np.zeros((2, 6)), np.zeros(6), dt=1e-3, n_steps=10)
+    assert status[0] == 0 and status[1] != 0
+    assert np.all(np.isfinite(q1)) and np.all(np.isfinite(qd1))
+    _, _, st = arm.step(q[0], np.full(6, np.nan), np.zeros(6))
+    assert st != 0
+
+
+def test_bad_parameters_raise_clear_errors(params):
+    with pytest.raises(ValueError, match=r"sections\[1\]\.mass must be > 0"):
+        params.replace(mass=[1.0, -0.5, 1.0])
+    with pytest.raises(ValueError, match=r"sections\[0\]\.s0"):
+        params.replace(s0=[-0.38, 0.34, 0.38])
+    with pytest.raises(ValueError, match="shape"):
+        params.replace(ke=[1.0, 2.0])
+    with pytest.raises(ValueError, match="unknown parameter"):
+        params.replace(stiffness=[1, 2, 3])
+    with pytest.raises(ValueError, match="unknown key"):
+        PlanarParams.from_dict({"sections": [], "gravty": [0, 0]})
+    with pytest.raises(ValueError, match="method must be one of"):
+        PlanarPCC(params).step(params.q_rest, np.zeros(6), np.zeros(6), method="euler")
+    with pytest.raises(ValueError, match=r"q must have shape \(\.\.\., 6\)"):
+        PlanarPCC(params).mass_matrix(np.zeros(4))
