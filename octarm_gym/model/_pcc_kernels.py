@@ -77,7 +77,7 @@ def section_frames(q: np.ndarray, qd: np.ndarray, tips: np.ndarray, tip_vel: np.
     and the tip Jacobians ``(n, 2, 2n)`` and their time derivatives, thesis (2.12)."""
     n = q.shape[0] // 2
     for i in range(n):
-        point_terms(q, qd, i, 1.0, tips, tip_vel, theta, theta_dot,
+        point_terms(q, qd, i, 1.0, tips, tip_vel, theta, theta_dot, tip_jac, tip_jac_dot,
                     tip_jac[i], tip_jac_dot[i], tips[i], tip_vel[i])
         s = q[2 * i]
         k = q[2 * i + 1]
@@ -90,37 +90,49 @@ def section_frames(q: np.ndarray, qd: np.ndarray, tips: np.ndarray, tip_vel: np.
 @njit(cache=True)
 def point_terms(q: np.ndarray, qd: np.ndarray, i: int, u: float,
                 tips: np.ndarray, tip_vel: np.ndarray, theta: np.ndarray, theta_dot: np.ndarray,
+                tip_jac: np.ndarray, tip_jac_dot: np.ndarray,
                 jac: np.ndarray, jac_dot: np.ndarray, pos: np.ndarray, vel: np.ndarray) -> None:
     """Position ``pos`` (2,), velocity ``vel``, Jacobian ``jac`` (2, 2n) and ``jac_dot`` of the
-    point at material coordinate ``u`` of section ``i``. Needs the frames of sections ``< i``."""
+    point at material coordinate ``u`` of section ``i``. Needs the frames of sections ``< i``
+    (``section_frames``): the own columns of each upstream tip Jacobian, ``T_j`` and
+    ``W_j = R(Theta_{j-1}) s_j^2 F'(k_j s_j)``, are reused for every downstream point."""
     ndof = q.shape[0]
     for r in range(2):
-        for c in range(ndof):
+        for c in range(2 * (i + 1), ndof):
             jac[r, c] = 0.0
             jac_dot[r, c] = 0.0
     s = q[2 * i]
     k = q[2 * i + 1]
     sd = qd[2 * i]
     kd = qd[2 * i + 1]
-    th0 = theta[i - 1] if i > 0 else 0.0
-    th0d = theta_dot[i - 1] if i > 0 else 0.0
-    p0x = tips[i - 1, 0] if i > 0 else 0.0
-    p0z = tips[i - 1, 1] if i > 0 else 0.0
-    c0 = math.cos(th0)
-    s0 = math.sin(th0)
+    if i > 0:
+        th0d = theta_dot[i - 1]
+        p0x = tips[i - 1, 0]
+        p0z = tips[i - 1, 1]
+        # T_{i-1} = (sin Theta_{i-1}, cos Theta_{i-1}) is the upstream tip's own s column
+        s0 = tip_jac[i - 1, 0, 2 * i - 2]
+        c0 = tip_jac[i - 1, 1, 2 * i - 2]
+    else:
+        th0d = 0.0
+        p0x = 0.0
+        p0z = 0.0
+        s0 = 0.0
+        c0 = 1.0
     a = u * k * s
     ad = u * (kd * s + k * sd)
     l = u * s
     ld = u * sd
     f1, f2, g1, g2, h1, h2 = shape_functions(a)
+    sa = a * f2        # sin a
+    ca = 1.0 - a * f1  # cos a
     # offset R(th0) l F(a); R(t)(x, z) = (c x + s z, -s x + c z)
     ox = l * f1
     oz = l * f2
     pos[0] = p0x + c0 * ox + s0 * oz
     pos[1] = p0z - s0 * ox + c0 * oz
     # own columns: d/ds = u T(th0 + a), d/dk = R(th0) l^2 F'(a)
-    tx = math.sin(th0 + a)
-    tz = math.cos(th0 + a)
+    tx = s0 * ca + c0 * sa   # sin(th0 + a)
+    tz = c0 * ca - s0 * sa   # cos(th0 + a)
     jac[0, 2 * i] = u * tx
     jac[1, 2 * i] = u * tz
     wx = l * l * g1
@@ -129,23 +141,17 @@ def point_terms(q: np.ndarray, qd: np.ndarray, i: int, u: float,
     rwz = -s0 * wx + c0 * wz
     jac[0, 2 * i + 1] = rwx
     jac[1, 2 * i + 1] = rwz
-    # upstream columns: ds_j -> T_j + k_j E(x - P_j), dk_j -> R(Th_{j-1}) s_j^2 F'(th_j) + s_j E(x - P_j)
+    # upstream columns: ds_j -> T_j + k_j E(x - P_j), dk_j -> W_j + s_j E(x - P_j),
     # with E(v) = (v_z, -v_x) the derivative of the planar rotation
     for j in range(i):
         sj = q[2 * j]
         kj = q[2 * j + 1]
         dx = pos[0] - tips[j, 0]
         dz = pos[1] - tips[j, 1]
-        jac[0, 2 * j] = math.sin(theta[j]) + kj * dz
-        jac[1, 2 * j] = math.cos(theta[j]) - kj * dx
-        tjm = theta[j - 1] if j > 0 else 0.0
-        _, _, gj1, gj2, _, _ = shape_functions(kj * sj)
-        cj = math.cos(tjm)
-        sn = math.sin(tjm)
-        vx = sj * sj * gj1
-        vz = sj * sj * gj2
-        jac[0, 2 * j + 1] = cj * vx + sn * vz + sj * dz
-        jac[1, 2 * j + 1] = -sn * vx + cj * vz - sj * dx
+        jac[0, 2 * j] = tip_jac[j, 0, 2 * j] + kj * dz
+        jac[1, 2 * j] = tip_jac[j, 1, 2 * j] - kj * dx
+        jac[0, 2 * j + 1] = tip_jac[j, 0, 2 * j + 1] + sj * dz
+        jac[1, 2 * j + 1] = tip_jac[j, 1, 2 * j + 1] - sj * dx
     # velocity of the point
     vx_ = 0.0
     vz_ = 0.0
@@ -163,6 +169,7 @@ def point_terms(q: np.ndarray, qd: np.ndarray, i: int, u: float,
     wdz = 2.0 * l * ld * g2 + l * l * h2 * ad
     jac_dot[0, 2 * i + 1] = th0d * rwz + c0 * wdx + s0 * wdz
     jac_dot[1, 2 * i + 1] = -th0d * rwx - s0 * wdx + c0 * wdz
+    # upstream: d/dt [T_j + k_j E(x - P_j)] = Tdot_j + kd_j E(x - P_j) + k_j E(v - V_j), same for W_j
     for j in range(i):
         sj = q[2 * j]
         kj = q[2 * j + 1]
@@ -172,24 +179,10 @@ def point_terms(q: np.ndarray, qd: np.ndarray, i: int, u: float,
         dz = pos[1] - tips[j, 1]
         dvx = vel[0] - tip_vel[j, 0]
         dvz = vel[1] - tip_vel[j, 1]
-        thj = theta[j]
-        thjd = theta_dot[j]
-        jac_dot[0, 2 * j] = math.cos(thj) * thjd + kjd * dz + kj * dvz
-        jac_dot[1, 2 * j] = -math.sin(thj) * thjd - kjd * dx - kj * dvx
-        tjm = theta[j - 1] if j > 0 else 0.0
-        tjmd = theta_dot[j - 1] if j > 0 else 0.0
-        _, _, gj1, gj2, hj1, hj2 = shape_functions(kj * sj)
-        cj = math.cos(tjm)
-        sn = math.sin(tjm)
-        vx = sj * sj * gj1
-        vz = sj * sj * gj2
-        rvx = cj * vx + sn * vz
-        rvz = -sn * vx + cj * vz
-        thjd_local = kjd * sj + kj * sjd
-        vdx = 2.0 * sj * sjd * gj1 + sj * sj * hj1 * thjd_local
-        vdz = 2.0 * sj * sjd * gj2 + sj * sj * hj2 * thjd_local
-        jac_dot[0, 2 * j + 1] = tjmd * rvz + cj * vdx + sn * vdz + sjd * dz + sj * dvz
-        jac_dot[1, 2 * j + 1] = -tjmd * rvx - sn * vdx + cj * vdz - sjd * dx - sj * dvx
+        jac_dot[0, 2 * j] = tip_jac_dot[j, 0, 2 * j] + kjd * dz + kj * dvz
+        jac_dot[1, 2 * j] = tip_jac_dot[j, 1, 2 * j] - kjd * dx - kj * dvx
+        jac_dot[0, 2 * j + 1] = tip_jac_dot[j, 0, 2 * j + 1] + sjd * dz + sj * dvz
+        jac_dot[1, 2 * j + 1] = tip_jac_dot[j, 1, 2 * j + 1] - sjd * dx - sj * dvx
 
 
 @njit(cache=True)
@@ -210,7 +203,7 @@ def points_batch(Q: np.ndarray, QD: np.ndarray, sections: np.ndarray, us: np.nda
         section_frames(Q[b], QD[b], tips, tip_vel, theta, theta_dot, tjac, tjacd)
         for p in range(sections.shape[0]):
             point_terms(Q[b], QD[b], sections[p], us[p], tips, tip_vel, theta, theta_dot,
-                        jac[b, p], jac_dot[b, p], pos[b, p], vel)
+                        tjac, tjacd, jac[b, p], jac_dot[b, p], pos[b, p], vel)
 
 
 @njit(cache=True)
@@ -245,7 +238,8 @@ def lagrangian_terms(q: np.ndarray, qd: np.ndarray, mass: np.ndarray, inertia: n
         for p in range(nodes.shape[0]):
             u = nodes[p]
             w = weights[p] * m
-            point_terms(q, qd, i, u, tips, tip_vel, theta, theta_dot, jac, jac_dot, pos, vel)
+            point_terms(q, qd, i, u, tips, tip_vel, theta, theta_dot, tjac, tjacd, jac, jac_dot,
+                        pos, vel)
             v_grav -= w * (gx * pos[0] + gz * pos[1])
             for r in range(ncol):
                 j0 = jac[0, r]
@@ -274,6 +268,62 @@ def _angle_grad(q: np.ndarray, qd: np.ndarray, i: int, u: float, col: int) -> tu
     if col % 2 == 0:  # s_j column: k_j
         return f * q[2 * j + 1], f * qd[2 * j + 1]
     return f * q[2 * j], f * qd[2 * j]
+
+
+@njit(cache=True)
+def mass_and_bias(q: np.ndarray, qd: np.ndarray, mass: np.ndarray, inertia: np.ndarray,
+                  gravity: np.ndarray, nodes: np.ndarray, weights: np.ndarray,
+                  M: np.ndarray, h: np.ndarray,
+                  tips: np.ndarray, tip_vel: np.ndarray, theta: np.ndarray,
+                  theta_dot: np.ndarray, tjac: np.ndarray, tjacd: np.ndarray,
+                  jac: np.ndarray, jac_dot: np.ndarray, pos: np.ndarray, vel: np.ndarray) -> None:
+    """``M`` and ``h = C qd + G`` for the forward dynamics: the same integrals as
+    :func:`lagrangian_terms`, with ``C qd = sum m int J^T (Jdot qd) du`` formed per node
+    (O(n) instead of O(n^2)) and only the upper triangle of ``M`` accumulated."""
+    ndof = q.shape[0]
+    n = ndof // 2
+    for r in range(ndof):
+        h[r] = 0.0
+        for c in range(r, ndof):
+            M[r, c] = 0.0
+    section_frames(q, qd, tips, tip_vel, theta, theta_dot, tjac, tjacd)
+    gx = gravity[0]
+    gz = gravity[1]
+    for i in range(n):
+        m = mass[i]
+        ncol = 2 * (i + 1)
+        rot = inertia[i]
+        for p in range(nodes.shape[0]):
+            u = nodes[p]
+            w = weights[p] * m
+            point_terms(q, qd, i, u, tips, tip_vel, theta, theta_dot, tjac, tjacd, jac, jac_dot,
+                        pos, vel)
+            bx = -gx
+            bz = -gz
+            for c in range(ncol):
+                bx += jac_dot[0, c] * qd[c]
+                bz += jac_dot[1, c] * qd[c]
+            for r in range(ncol):
+                j0 = w * jac[0, r]
+                j1 = w * jac[1, r]
+                h[r] += j0 * bx + j1 * bz
+                for c in range(r, ncol):
+                    M[r, c] += j0 * jac[0, c] + j1 * jac[1, c]
+            if rot > 0.0:
+                wr = w * rot
+                om = 0.0
+                for c in range(ncol):
+                    _, jcd = _angle_grad(q, qd, i, u, c)
+                    om += jcd * qd[c]
+                for r in range(ncol):
+                    jr, _ = _angle_grad(q, qd, i, u, r)
+                    h[r] += wr * jr * om
+                    for c in range(r, ncol):
+                        jc, _ = _angle_grad(q, qd, i, u, c)
+                        M[r, c] += wr * jr * jc
+    for r in range(ndof):
+        for c in range(r):
+            M[r, c] = M[c, r]
 
 
 @njit(cache=True)
@@ -343,15 +393,12 @@ def _accel(q, qd, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes, weigh
     is not positive definite (a degenerate state)."""
     (M, C, G, tips, tip_vel, theta, theta_dot, tjac, tjacd, jac, jac_dot, pos, vel,
      Bv, Ev, L, rhs) = ws
-    lagrangian_terms(q, qd, mass, inertia, gravity, nodes, weights, M, C, G, tips, tip_vel,
-                     theta, theta_dot, tjac, tjacd, jac, jac_dot, pos, vel)
+    mass_and_bias(q, qd, mass, inertia, gravity, nodes, weights, M, G, tips, tip_vel,
+                  theta, theta_dot, tjac, tjacd, jac, jac_dot, pos, vel)
     elastic_terms(q, ke, kb, s0, Bv, Ev)
     ndof = q.shape[0]
     for r in range(ndof):
-        acc = tau[r] - G[r] - Bv[r] - Ev[r] - damping[r] * qd[r]
-        for c in range(ndof):
-            acc -= C[r, c] * qd[c]
-        rhs[r] = acc
+        rhs[r] = tau[r] - G[r] - Bv[r] - Ev[r] - damping[r] * qd[r]
     return cholesky_solve(M, rhs, L, qdd)
 
 

@@ -5,22 +5,28 @@ from __future__ import annotations
 import numpy as np
 
 
-def as_batch(x: np.ndarray | list, n: int, name: str) -> tuple[np.ndarray, tuple[int, ...]]:
-    """Return ``x`` as a C-contiguous float64 ``(B, n)`` array and its leading shape."""
-    arr = np.asarray(x, dtype=np.float64)
+def _checked(x: np.ndarray | list, n: int, name: str) -> np.ndarray:
+    arr = x if type(x) is np.ndarray and x.dtype == np.float64 else np.asarray(x, dtype=np.float64)
     if arr.ndim == 0 or arr.shape[-1] != n:
         raise ValueError(f"{name} must have shape (..., {n}), got {arr.shape}")
-    lead = arr.shape[:-1]
-    return np.ascontiguousarray(arr.reshape(-1, n)), lead
+    return arr
+
+
+def as_batch(x: np.ndarray | list, n: int, name: str) -> tuple[np.ndarray, tuple[int, ...]]:
+    """Return ``x`` as a C-contiguous float64 ``(B, n)`` array and its leading shape."""
+    arr = _checked(x, n, name)
+    return np.ascontiguousarray(arr.reshape(-1, n)), arr.shape[:-1]
 
 
 def broadcast_batch(*arrays: tuple[np.ndarray | list, int, str]
                     ) -> tuple[list[np.ndarray], tuple[int, ...]]:
-    """Broadcast several ``(..., n_i)`` arrays to one leading shape; return ``(B, n_i)`` views."""
-    raw = [np.asarray(a, dtype=np.float64) for a, _, _ in arrays]
-    for arr, (_, n, name) in zip(raw, arrays):
-        if arr.ndim == 0 or arr.shape[-1] != n:
-            raise ValueError(f"{name} must have shape (..., {n}), got {arr.shape}")
+    """Broadcast several ``(..., n_i)`` arrays to one leading shape; return ``(B, n_i)`` arrays.
+
+    The returned arrays may share memory with the inputs: callers must not write to them."""
+    raw = [_checked(a, n, name) for a, n, name in arrays]
+    lead = raw[0].shape[:-1]
+    if all(arr.shape[:-1] == lead for arr in raw):  # fast path: nothing to broadcast
+        return [np.ascontiguousarray(arr.reshape(-1, arr.shape[-1])) for arr in raw], lead
     try:
         lead = np.broadcast_shapes(*(arr.shape[:-1] for arr in raw))
     except ValueError as exc:
