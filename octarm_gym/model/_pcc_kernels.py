@@ -53,7 +53,7 @@ def _horner(row: int, x: float) -> float:
     return acc
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def shape_functions(a: float) -> tuple[float, float, float, float, float, float]:
     """``f1, f2, f1', f2', f1'', f2''`` of ``F(a) = ((1-cos a)/a, sin a/a)``, exact at 0."""
     if abs(a) < _SERIES_BRANCH:
@@ -87,7 +87,7 @@ def section_frames(q: np.ndarray, qd: np.ndarray, tips: np.ndarray, tip_vel: np.
         theta_dot[i] = prev_d + qd[2 * i + 1] * s + k * qd[2 * i]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def point_terms(q: np.ndarray, qd: np.ndarray, i: int, u: float,
                 tips: np.ndarray, tip_vel: np.ndarray, theta: np.ndarray, theta_dot: np.ndarray,
                 tip_jac: np.ndarray, tip_jac_dot: np.ndarray,
