@@ -1,0 +1,215 @@
+"""The common shape of every baseline policy (stable-baselines3's ``predict``).
+
+A baseline is built from what ``env.unwrapped`` exposes to any policy (docs/INTERFACES.md):
+``task``, ``obs_slices``, ``action_scale``, ``nominal_model``, ``control_dt`` and the spaces;
+never from the simulator's true state or plant parameters. It reads the observation
+through ``obs_slices``, computes a *physical* command (generalized forces for the
+tracking task), and maps it into the env's normalized action space::
+
+    action = clip(command / action_scale, -1, 1)
+
+counting how often the command left the action limits (:attr:`BaselinePolicy.saturation_rate`).
+
+Subclasses implement :meth:`BaselinePolicy.command` on a batch ``(B, obs_dim)`` and return
+``(B, action_dim)``; :meth:`BaselinePolicy.predict` handles single observations, shape
+checks, the mapping to actions and the bookkeeping.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from typing import Any, ClassVar
+
+import numpy as np
+
+logger = logging.getLogger(__name__)
+
+TASKS = ("tracking", "self_motion", "teleop")
+# the observation of OctArm/ConfigTracking-v0 (docs/INTERFACES.md), in layout order
+TRACKING_OBS = ("q", "qd", "q_d", "qd_d", "qdd_d")
+
+__all__ = ["TASKS", "TRACKING_OBS", "BaselinePolicy", "TrackingPolicy", "gain_vector"]
+
+
+def gain_vector(name: str, value: Any, n: int, *, positive: bool = True,
+                owner: str = "baseline") -> np.ndarray:
+    """A per-DOF gain ``(n,)`` from a scalar or a length-``n`` list (a diagonal gain matrix).
+
+    Raises a ValueError naming the gain when the length is wrong, a value is not finite, or
+    (``positive=True``) a value is not > 0; with ``positive=False`` values must be >= 0.
+    """
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise ValueError(f"{owner}: {name} must be a number or a list of {n} numbers "
+                         f"(order [s1, k1, s2, k2, s3, k3]), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{owner}: {name} must be finite, got {arr.tolist()}")
+    if positive and np.any(arr <= 0):
+        raise ValueError(f"{owner}: {name} must be > 0, got {arr.tolist()}")
+    if not positive and np.any(arr < 0):
+        raise ValueError(f"{owner}: {name} must be >= 0, got {arr.tolist()}")
+    arr.setflags(write=False)
+    return arr
+
+
+class BaselinePolicy:
+    """Base class of the baselines: ``predict(observation) -> (action, state)``.
+
+    Args:
+        env: a Gymnasium env (or wrapper) of this package; only ``env.unwrapped``'s public
+            policy attributes are read: ``task``, ``obs_slices``, ``action_scale``,
+            ``nominal_model``, ``control_dt``, ``observation_space``, ``action_space``.
+
+    Class attributes of subclasses: ``name`` (registry name), ``tasks`` (the task families
+    the policy applies to), ``required_obs`` (the ``obs_slices`` keys it reads).
+    """
+
+    name: ClassVar[str] = "baseline"
+    tasks: ClassVar[tuple[str, ...]] = TASKS
+    required_obs: ClassVar[tuple[str, ...]] = ()
+
+    def __init__(self, env: Any) -> None:
+        u = getattr(env, "unwrapped", env)
+        self.task: str | None = getattr(u, "task", None)
+        if self.task not in self.tasks:
+            raise ValueError(f"{self.name} applies to the tasks {list(self.tasks)}, "
+                             f"but the env's task is {self.task!r}")
+        try:
+            slices = dict(u.obs_slices)
+            scale = u.action_scale
+            self.control_dt = float(u.control_dt)
+        except AttributeError as exc:
+            raise ValueError(f"{self.name}: the env lacks the policy attribute "
+                             f"{exc.name!r} of docs/INTERFACES.md") from None
+        self.obs_slices: dict[str, slice] = slices
+        missing = [k for k in self.required_obs if k not in slices]
+        if missing:
+            raise ValueError(f"{self.name}: the observation has no {missing} "
+                             f"(its layout is {list(slices)})")
+        obs_space = getattr(u, "observation_space", None)
+        if obs_space is not None and getattr(obs_space, "shape", None):
+            self.obs_dim = int(obs_space.shape[0])
+        else:
+            self.obs_dim = max(s.stop for s in slices.values())
+        self.action_scale = np.asarray(scale, dtype=float).reshape(-1).copy()
+        self.action_scale.setflags(write=False)
+        if not np.all(self.action_scale > 0):
+            raise ValueError(f"{self.name}: action_scale must be > 0, "
+                             f"got {self.action_scale.tolist()}")
+        self.action_dim = int(self.action_scale.shape[0])
+        self.action_space = getattr(u, "action_space", None)
+        dtype = getattr(self.action_space, "dtype", None)
+        self._action_dtype = np.dtype(dtype) if dtype is not None else np.dtype(np.float64)
+        self.nominal_model = getattr(u, "nominal_model", None)
+        self._calls = 0
+        self._saturated = 0
+        self._warned_nonfinite = False
+
+    # ------------------------------------------------------------------ to override
+    def command(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
+        """Physical command ``(B, action_dim)`` for a batch of observations ``(B, obs_dim)``."""
+        raise NotImplementedError
+
+    def _reset_state(self, seed: int | None) -> None:
+        """Clear per-episode internal state (none by default); ``seed`` reseeds randomness."""
+
+    # ------------------------------------------------------------------ public API
+    def predict(self, observation: np.ndarray | Sequence[float], state: Any = None,
+                episode_start: np.ndarray | None = None, deterministic: bool = True
+                ) -> tuple[np.ndarray, Any]:
+        """The action for one observation ``(obs_dim,)`` or a batch ``(B, obs_dim)``.
+
+        Returns ``(action, state)`` with ``action`` of shape ``(action_dim,)`` or
+        ``(B, action_dim)`` in the action space's dtype, and ``state`` passed through (these
+        policies are not recurrent). ``episode_start`` is accepted for stable-baselines3
+        compatibility and ignored (no policy here keeps per-episode memory).
+        Raises a ValueError naming the expected shape when the observation has another.
+        """
+        obs = np.asarray(observation, dtype=float)
+        if obs.ndim not in (1, 2) or obs.shape[-1] != self.obs_dim:
+            raise ValueError(f"{self.name}: observation must have shape ({self.obs_dim},) or "
+                             f"(batch, {self.obs_dim}) for task {self.task!r}, "
+                             f"got {obs.shape}")
+        single = obs.ndim == 1
+        batch = obs.reshape(-1, self.obs_dim)
+        cmd = np.asarray(self.command(batch, deterministic=deterministic), dtype=float)
+        if cmd.shape != (batch.shape[0], self.action_dim):  # pragma: no cover - a bug
+            raise RuntimeError(f"{self.name}.command returned shape {cmd.shape}, "
+                               f"expected {(batch.shape[0], self.action_dim)}")
+        action, exceeded = self.command_to_action(cmd)
+        self._calls += batch.shape[0]
+        self._saturated += int(np.count_nonzero(exceeded))
+        action = action.astype(self._action_dtype, copy=False)
+        return (action[0] if single else action), state
+
+    def command_to_action(self, command: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Map a physical command ``(..., action_dim)`` to ``clip(command / action_scale, -1, 1)``.
+
+        Returns ``(action, exceeded)``, ``exceeded`` (shape ``(...)``, bool) marking rows with
+        a component beyond its limit. Non-finite components (the nominal model evaluated in a
+        degenerate configuration) become 0 (no force) and are logged once.
+        """
+        cmd = np.asarray(command, dtype=float)
+        bad = ~np.isfinite(cmd)
+        if bad.any():
+            if not self._warned_nonfinite:
+                logger.warning("%s: non-finite command %s replaced by 0", self.name,
+                               cmd[bad.any(axis=-1)][0].tolist())
+                self._warned_nonfinite = True
+            cmd = np.where(bad, 0.0, cmd)
+        ratio = cmd / self.action_scale
+        exceeded = np.any(np.abs(ratio) > 1.0, axis=-1)
+        return np.clip(ratio, -1.0, 1.0), exceeded
+
+    def reset(self, seed: int | None = None) -> None:
+        """Start a new episode: clear the saturation counters and any internal state."""
+        self._calls = 0
+        self._saturated = 0
+        self._reset_state(seed)
+
+    @property
+    def saturation_rate(self) -> float:
+        """Fraction of decisions since construction or :meth:`reset` whose physical command
+        exceeded the action limits (a batch of ``B`` observations counts as ``B``)."""
+        return self._saturated / self._calls if self._calls else 0.0
+
+    @property
+    def n_decisions(self) -> int:
+        """Observations answered since construction or :meth:`reset`."""
+        return self._calls
+
+    # ------------------------------------------------------------------ helpers
+    def obs_part(self, obs: np.ndarray, key: str) -> np.ndarray:
+        """The ``key`` block of a batch of observations, ``(B, len)``."""
+        return obs[:, self.obs_slices[key]]
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(task={self.task!r}, obs_dim={self.obs_dim})"
+
+
+class TrackingPolicy(BaselinePolicy):
+    """A model-based configuration-space controller for ``OctArm/ConfigTracking-v0``.
+
+    Reads ``q, qd, q_d, qd_d, qdd_d`` from the observation and needs the env's
+    ``nominal_model`` (a :class:`~octarm_gym.model.dynamics.PlanarPCC`) with one generalized
+    force per action component.
+    """
+
+    tasks: ClassVar[tuple[str, ...]] = ("tracking",)
+    required_obs: ClassVar[tuple[str, ...]] = TRACKING_OBS
+
+    def __init__(self, env: Any) -> None:
+        super().__init__(env)
+        if self.nominal_model is None:
+            raise ValueError(f"{self.name} needs the env's nominal_model, which is None")
+        self.n_dof = int(self.nominal_model.n_dof)
+        if self.action_dim != self.n_dof:
+            raise ValueError(f"{self.name}: the action has {self.action_dim} components but "
+                             f"the nominal model has {self.n_dof} DOF")
+
+    def tracking_parts(self, obs: np.ndarray) -> tuple[np.ndarray, ...]:
+        """``(q, qd, q_d, qd_d, qdd_d)``, each ``(B, n_dof)``, from a batch of observations."""
+        return tuple(self.obs_part(obs, key) for key in TRACKING_OBS)

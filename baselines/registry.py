@@ -1,0 +1,96 @@
+"""The baseline registry: ``make_baseline(name, env, **overrides)``.
+
+Each baseline has a row in :data:`REGISTRY` (``name -> (entry point "module:Class", tasks)``)
+and a YAML file ``configs/baselines/<name>.yaml`` with its default keyword arguments: the
+YAML's keys are exactly the overrides ``make_baseline`` accepts. The class is imported only
+when it is made.
+
+To add a baseline: append a row to :data:`REGISTRY` and add its YAML file; the class takes
+``(env, **config)`` (see :class:`octarm_gym.baselines.base.BaselinePolicy`).
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from octarm_gym.baselines.base import TASKS
+
+from octarm_gym.config import load_yaml
+
+__all__ = ["REGISTRY", "BASELINES", "make_baseline", "baseline_tasks", "baseline_config",
+           "baseline_class"]
+
+# name -> ("module:Class", task families it applies to). Order = leaderboard order.
+# The Chapter 4-5 baselines (teleop_feedback_linearization -> baselines/teleop.py,
+# resolved_rate_self_motion -> baselines/self_motion.py) are added by their author: append
+# a row here, in the place marked below, and add configs/baselines/<name>.yaml.
+REGISTRY: dict[str, tuple[str, tuple[str, ...]]] = {
+    "computed_torque_pd": ("octarm_gym.baselines.computed_torque:ComputedTorquePD",
+                           ("tracking",)),
+    "sliding_mode": ("octarm_gym.baselines.sliding_mode:SlidingModeController",
+                     ("tracking",)),
+    # <- teleop_feedback_linearization, resolved_rate_self_motion go here
+    "teleop_feedback_linearization": ("octarm_gym.baselines.teleop:TeleopFeedbackLinearization",
+                                      ("teleop",)),
+    "resolved_rate_self_motion": ("octarm_gym.baselines.self_motion:ResolvedRateSelfMotion",
+                                  ("self_motion",)),
+    "zero": ("octarm_gym.baselines.floor:ZeroPolicy", TASKS),
+    "random": ("octarm_gym.baselines.floor:RandomPolicy", TASKS),
+}
+
+
+def _names() -> list[str]:
+    return list(REGISTRY)
+
+
+BASELINES: tuple[str, ...] = tuple(REGISTRY)
+
+
+def _check_name(name: str) -> None:
+    if name not in REGISTRY:
+        raise ValueError(f"unknown baseline {name!r}; valid baselines are {_names()}")
+
+
+def baseline_tasks(name: str) -> tuple[str, ...]:
+    """The task families (``"tracking"``, ``"self_motion"``, ``"teleop"``) ``name`` applies to."""
+    _check_name(name)
+    return tuple(REGISTRY[name][1])
+
+
+def baseline_config(name: str) -> dict[str, Any]:
+    """The default keyword arguments of ``name`` (``configs/baselines/<name>.yaml``)."""
+    _check_name(name)
+    try:
+        data = load_yaml(f"baselines/{name}.yaml")
+    except FileNotFoundError:
+        raise ValueError(f"baseline {name!r} has no config file "
+                         f"configs/baselines/{name}.yaml") from None
+    return dict(data)
+
+
+def baseline_class(name: str) -> type:
+    """The class of ``name`` (imported on first use)."""
+    _check_name(name)
+    module, _, attr = REGISTRY[name][0].partition(":")
+    return getattr(importlib.import_module(module), attr)
+
+
+def make_baseline(name: str, env: Any, **overrides: Any) -> Any:
+    """A policy ``name`` for ``env``, with its YAML defaults updated by ``overrides``.
+
+    Raises a ValueError listing the valid names for an unknown ``name``, the allowed keys
+    for an unknown override, and the tasks of ``name`` when the env's task is not one.
+    """
+    config = baseline_config(name)
+    unknown = sorted(set(overrides) - set(config))
+    if unknown:
+        raise ValueError(f"baseline {name!r}: unknown override(s) {unknown}; allowed keys "
+                         f"are {sorted(config)}")
+    task = getattr(getattr(env, "unwrapped", env), "task", None)
+    tasks = baseline_tasks(name)
+    if task not in tasks:
+        raise ValueError(f"baseline {name!r} applies to the tasks {list(tasks)}, but the "
+                         f"env's task is {task!r}")
+    config.update(overrides)
+    return baseline_class(name)(env, **config)

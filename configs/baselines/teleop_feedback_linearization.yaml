@@ -1,0 +1,21 @@
+# Teleoperation slave of thesis Chapter 5: feedback linearization (5.13)-(5.14), null-space
+# velocity tracking (5.19)-(5.23) and the manipulability sub-task (5.25)-(5.37).
+# Gains (5.35). The master (5.8)-(5.9) runs inside OctArm/Teleop-v0 with the env's
+# master_gains; k1, k2 here only build the policy's `master` helper (null = the env's).
+k1: null
+k2: null
+k3: 10.0                 # 1/s     slave coordination error (5.17): e2dd + k3 e2d + k4 e2 = 0
+k4: 15.0                 # 1/s^2
+k_y: 1.0                 # y_a = exp(-k_y beta) (5.25)
+k_s: 1.0                 # g = -k_s J_s^T y_a (5.29)
+k_n: 100.0               # 1/s     null-space velocity error: edd_N = -k_n edot_N - J2^+ J2dot edot_N
+null_space: true         # include phi_N (5.23); false = minimum-norm task-space control
+null_space_sign: corrected   # corrected | printed (the printed (5.24): diverges, demo only)
+# Not in the thesis: gradient ascent on beta alone lengthens the base section and shortens
+# the outer ones without bound (beta grows with the arm's reach), leaving the length limits
+# within ~2 s on (5.36). Inside a band of limit_margin * range next to a limit, g gets
+# -limit_gain (q - band edge). limit_gain: 0 = the thesis's sub-task alone.
+limit_gain: 10.0         # 1/s
+limit_margin: 0.15       # fraction of each variable's range
+zoh_midpoint: true       # evaluate M2, N2 at the predicted mid-hold state (the env holds the force for a control period)
+F2: null                 # interaction force at the slave tip [N] (null = zero)

@@ -1,0 +1,1 @@
+{}   # the passive arm: action 0, no parameters

@@ -1,0 +1,74 @@
+# The leaderboard of `octarm leaderboard` (octarm_gym/leaderboard/config.py validates it).
+# Every (task, scenario, policy) cell runs the same episodes: episode i resets its env with
+# seed seeds[i], so the initial state, the trajectory's randomization, the sampled plant
+# mismatch and the sensor noise are the same for every policy.
+
+# fixed seed list; a cell runs the first `episodes` of them (--seeds / --episodes override)
+seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19]
+episodes: 10
+episode_seconds: 10.0            # simulated seconds per episode (the env's episode_seconds)
+bootstrap:                       # confidence interval of the mean over episodes
+  confidence: 0.95
+  resamples: 1000
+  seed: 0
+  min_episodes: 5                # fewer episodes: mean and std only
+curve_points: 200                # samples of each episode's error curve kept for the plots
+
+# name -> gymnasium.make(env_id, **kwargs); rank_by: the metric each table sorts by (after
+# the failure rate; definitions in octarm_gym/leaderboard/metrics.py); scenarios: the ones
+# that apply to the task (default: all)
+tasks:
+  tracking_sines:
+    env_id: OctArm/ConfigTracking-v0
+    kwargs: {trajectory: sines}
+    rank_by: rms_config_error
+  tracking_thesis:               # the configuration trajectory of the thesis simulations
+    env_id: OctArm/ConfigTracking-v0
+    kwargs: {trajectory: thesis_sim}
+    rank_by: rms_config_error
+  self_motion_kinematic:          # spatial 2-section, configuration-velocity actions (4.20)
+    env_id: OctArm/SelfMotion-v0
+    kwargs: {level: kinematic, mode: general}
+    rank_by: rms_tip_drift
+    scenarios: [nominal, noise]  # no dynamics: no plant mismatch, no actuators
+  self_motion_dynamic:            # planar 3-section, generalized forces
+    env_id: OctArm/SelfMotion-v0
+    kwargs: {level: dynamic}
+    rank_by: rms_tip_drift
+  teleop:
+    env_id: OctArm/Teleop-v0
+    kwargs: {}
+    rank_by: rms_e2
+
+# name -> env kwargs merged over the task's kwargs
+scenarios:
+  nominal: {}
+  mismatch:                      # plant parameters scaled per episode, uniform in [low, high]
+    mismatch: {mass: [0.8, 1.2], ke: [0.8, 1.2], kb: [0.8, 1.2]}
+  noise:                         # sensor noise on the observation
+    noise_snr_db: 40
+  pneumatic:                     # actuator lag and saturation
+    actuation: pneumatic
+
+# names of the policy registry (the baselines: octarm_gym/baselines/registry.py); a policy
+# runs only on the tasks it applies to. overrides: keyword arguments of its factory.
+policies:
+  computed_torque_pd: {overrides: {}}
+  sliding_mode: {overrides: {}}
+  teleop_feedback_linearization: {overrides: {}}
+  resolved_rate_self_motion: {overrides: {}}
+  zero: {overrides: {}}
+  random: {overrides: {}}
+
+# --quick: a few seconds per task (README's first command)
+quick:
+  seeds: [0]
+  episode_seconds: 2.0
+
+# extra tables of leaderboard.md (rows side by side, in the order given)
+comparisons:
+  thesis_chapter3:
+    title: "Thesis Chapter 3: sliding mode vs computed-torque PD, nominal and mismatched"
+    task: tracking_thesis
+    policies: [sliding_mode, computed_torque_pd]
+    scenarios: [nominal, mismatch]

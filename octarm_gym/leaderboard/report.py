@@ -1,0 +1,475 @@
+"""Rank the results and write them: terminal tables, ``leaderboard.{md,json,csv}``, plots.
+
+Ranking, per task and scenario: by failure rate (lower first), then the task's ``rank_by``
+metric (its direction from :data:`~octarm_gym.leaderboard.metrics.METRICS`), then the order
+of the policies in the config. ``leaderboard.md`` follows the shape of rl-baselines3-zoo's
+``benchmark.md``: one row per policy and scenario. Every file is written atomically
+(a temporary file in the same folder, then ``os.replace``).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+from collections.abc import Sequence
+from datetime import datetime
+from importlib import metadata as importlib_metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from octarm_gym.leaderboard.metrics import (
+    ERROR_SIGNAL_LABEL,
+    KEY_METRICS,
+    METRICS,
+    metric_names,
+    summarize,
+)
+from octarm_gym.leaderboard.runner import EpisodeResult, Plan
+
+OUTPUT_FILES = ("leaderboard.md", "leaderboard.json", "leaderboard.csv")
+PLOTS_DIR = "plots"
+VERSIONED = ("octarm-gym", "numpy", "scipy", "gymnasium", "stable-baselines3", "torch",
+             "numba", "matplotlib", "rich", "pyyaml")
+# fixed leading CSV columns; the metrics follow in METRICS order
+CSV_HEAD = ("task", "family", "scenario", "policy", "seed_index", "seed", "failed",
+            "failure_reason", "steps", "seconds")
+
+
+# ---------------------------------------------------------------- atomic files
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` via a temporary file in the same folder and os.replace."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; a normal file is wanted
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path: str | Path, text: str) -> None:
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+# ---------------------------------------------------------------- metadata
+
+def _git_commit() -> dict[str, Any] | None:
+    root = Path(__file__).resolve().parents[2]
+    try:
+        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], check=True,
+                                capture_output=True, text=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain",
+                                "--untracked-files=no"], check=True, capture_output=True,
+                               text=True, timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return {"commit": commit, "dirty": bool(dirty)}
+
+
+def _command_line() -> list[str]:
+    argv = list(sys.argv)
+    if argv and Path(argv[0]).name == "octarm":
+        argv[0] = "octarm"
+    return argv
+
+
+def versions() -> dict[str, str | None]:
+    """Installed versions of the package and its main dependencies (None if absent)."""
+    out: dict[str, str | None] = {}
+    for dist in VERSIONED:
+        try:
+            out[dist] = importlib_metadata.version(dist)
+        except importlib_metadata.PackageNotFoundError:
+            out[dist] = None
+    return out
+
+
+def collect_metadata(plan: Plan, command: Sequence[str] | None, workers: int,
+                     wall_seconds: float, interrupted: bool, n_results: int) -> dict[str, Any]:
+    cfg = plan.config
+    return {
+        "date": datetime.now().astimezone().isoformat(timespec="seconds"),
+        "command": " ".join(command if command is not None else _command_line()),
+        "versions": versions(),
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "git": _git_commit(),
+        "seeds": list(cfg.episode_seeds),
+        "episodes_per_cell": cfg.episodes,
+        "episode_seconds": cfg.episode_seconds,
+        "workers": workers,
+        "wall_seconds": round(wall_seconds, 3),
+        "complete": not interrupted and n_results == len(plan.specs),
+        "episodes_planned": len(plan.specs),
+        "episodes_done": n_results,
+        "skipped_not_applicable": [{"task": t, "policy": p} for t, p in plan.skipped],
+        "skipped_scenarios": [{"task": t, "scenario": s} for t, s in plan.skipped_scenarios],
+        "config": cfg.to_dict(),
+    }
+
+
+# ---------------------------------------------------------------- summary and ranking
+
+def _sort_value(agg: dict[str, Any] | None, higher_is_better: bool) -> float:
+    if not agg or agg.get("mean") is None:
+        return math.inf
+    return -agg["mean"] if higher_is_better else agg["mean"]
+
+
+def summarize_results(plan: Plan, results: Sequence[EpisodeResult]) -> list[dict[str, Any]]:
+    """One row per (task, scenario, policy) with results, ranked within (task, scenario)."""
+    cfg = plan.config
+    boot = cfg.bootstrap
+    cells: dict[tuple[str, str, str], list[EpisodeResult]] = {}
+    for r in results:
+        cells.setdefault((r.task, r.scenario, r.policy), []).append(r)
+    rows: list[dict[str, Any]] = []
+    policy_order = list(cfg.policies)
+    for task, tc in cfg.tasks.items():
+        family = plan.families[task]
+        names = metric_names(family)
+        info = METRICS[tc.rank_by]
+        for scenario in cfg.scenarios:
+            group = []
+            for policy in policy_order:
+                eps = cells.get((task, scenario, policy))
+                if not eps:
+                    continue
+                s = summarize([e.metrics for e in eps], names, boot.confidence,
+                              boot.resamples, boot.seed, boot.min_episodes)
+                group.append({"task": task, "family": family, "scenario": scenario,
+                              "policy": policy, "rank_by": tc.rank_by,
+                              "episodes": s.pop("episodes"), "failures": s.pop("failures"),
+                              "metrics": s})
+            group.sort(key=lambda row: (
+                _sort_value(row["metrics"]["failure_rate"], False),
+                _sort_value(row["metrics"].get(tc.rank_by), info.higher_is_better),
+                policy_order.index(row["policy"])))
+            for rank, row in enumerate(group, 1):
+                row["rank"] = rank
+            rows.extend(group)
+    return rows
+
+
+def _fmt(x: Any) -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "-"
+    return f"{x:.4g}"
+
+
+def _fmt_agg(agg: dict[str, Any] | None, ci: bool = True) -> str:
+    if not agg or agg.get("mean") is None:
+        return "-"
+    text = _fmt(agg["mean"])
+    if ci and agg.get("ci_low") is not None:
+        text += f" [{_fmt(agg['ci_low'])}, {_fmt(agg['ci_high'])}]"
+    return text
+
+
+def table_columns(family: str) -> list[str]:
+    return ["policy", "task", "scenario", "mean_return", "std_return",
+            *KEY_METRICS[family], "failure_rate", "episodes"]
+
+
+def table_cells(row: dict[str, Any]) -> list[str]:
+    m = row["metrics"]
+    ret = m["return"]
+    return [row["policy"], row["task"], row["scenario"], _fmt(ret["mean"]), _fmt(ret["std"]),
+            *(_fmt_agg(m.get(k)) for k in KEY_METRICS[row["family"]]),
+            _fmt(m["failure_rate"]["mean"]), str(row["episodes"])]
+
+
+# ---------------------------------------------------------------- outputs
+
+def markdown(plan: Plan, rows: Sequence[dict[str, Any]], meta: dict[str, Any]) -> str:
+    """``leaderboard.md``: per task, the benchmark.md-shaped table."""
+    cfg = plan.config
+    lines = ["# OctArm Gym leaderboard", "",
+             f"Generated {meta['date']} by `{meta['command']}`"
+             f" (octarm-gym {meta['versions'].get('octarm-gym')}"
+             + (f", commit {meta['git']['commit'][:10]}{'+dirty' if meta['git']['dirty'] else ''}"
+                if meta.get("git") else "") + ").",
+             f"{cfg.episodes} episode(s) of {cfg.episode_seconds:g} s per cell, seeds "
+             f"{list(cfg.episode_seeds)}; metric values are means, with "
+             f"{cfg.bootstrap.confidence:.0%} bootstrap intervals in brackets when a cell has "
+             f">= {cfg.bootstrap.min_episodes} episodes. Rows are ranked per scenario by "
+             "failure rate, then the task's ranking metric.", ""]
+    if not meta["complete"]:
+        lines += [f"**Partial results**: {meta['episodes_done']} of "
+                  f"{meta['episodes_planned']} episodes.", ""]
+    for task, tc in cfg.tasks.items():
+        family = plan.families[task]
+        task_rows = [r for r in rows if r["task"] == task]
+        lines += [f"## {task}", "",
+                  f"`{tc.env_id}`" + (f" {tc.kwargs}" if tc.kwargs else "")
+                  + f" ({family}); ranked by `{tc.rank_by}` "
+                  f"({'higher' if METRICS[tc.rank_by].higher_is_better else 'lower'} is "
+                  "better).", ""]
+        cols = table_columns(family)
+        lines.append("|" + "|".join(cols) + "|")
+        lines.append("|" + "|".join("-" * max(3, len(c)) for c in cols) + "|")
+        for r in task_rows:
+            lines.append("|" + "|".join(table_cells(r)) + "|")
+        lines.append("")
+    for comp in cfg.comparisons:
+        chosen = [r for s in comp.scenarios for p in comp.policies for r in rows
+                  if r["task"] == comp.task and r["scenario"] == s and r["policy"] == p]
+        if not chosen:
+            continue
+        family = plan.families[comp.task]
+        lines += [f"## {comp.title}", "",
+                  f"Rows of `{comp.task}` side by side (comparison `{comp.name}`).", ""]
+        cols = table_columns(family)
+        lines.append("|" + "|".join(cols) + "|")
+        lines.append("|" + "|".join("-" * max(3, len(c)) for c in cols) + "|")
+        lines += ["|" + "|".join(table_cells(r)) + "|" for r in chosen]
+        lines.append("")
+    skipped = meta.get("skipped_not_applicable") or []
+    if skipped:
+        lines += ["Not applicable (skipped): "
+                  + ", ".join(f"{s['policy']} on {s['task']}" for s in skipped) + ".", ""]
+    skipped = meta.get("skipped_scenarios") or []
+    if skipped:
+        lines += ["Scenarios not run (not applicable to the task): "
+                  + ", ".join(f"{s['scenario']} on {s['task']}" for s in skipped) + ".", ""]
+    return "\n".join(lines)
+
+
+def _clean(obj: Any) -> Any:
+    """JSON-safe copy: numpy scalars to Python, non-finite floats to None."""
+    if isinstance(obj, dict):
+        return {str(k): _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _clean(obj.tolist())
+    if isinstance(obj, (np.bool_, bool)):
+        return bool(obj)
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    return obj
+
+
+def to_json(rows: Sequence[dict[str, Any]], results: Sequence[EpisodeResult],
+            meta: dict[str, Any]) -> str:
+    episodes = [{**r.row(), **({"traceback": r.traceback} if r.traceback else {})}
+                for r in results]
+    curves = [{"task": r.task, "scenario": r.scenario, "policy": r.policy,
+               "seed_index": r.seed_index, "seed": r.seed,
+               **{k: [float(f"{v:.6g}") for v in vals] for k, vals in r.curve.items()}}
+              for r in results if r.curve]  # 6 significant digits: plots, not analysis
+    doc = {"metadata": meta, "summary": list(rows), "episodes": episodes, "curves": curves}
+    return json.dumps(_clean(doc), indent=1, allow_nan=False) + "\n"
+
+
+def to_csv(results: Sequence[EpisodeResult]) -> str:
+    present = {k for r in results for k in r.metrics}
+    cols = list(CSV_HEAD) + [k for k in METRICS if k in present and k not in CSV_HEAD]
+    cols += sorted(present - set(cols))
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=cols, extrasaction="ignore", lineterminator="\n")
+    writer.writeheader()
+    for r in results:
+        row = _clean(r.row())
+        writer.writerow({k: ("" if row.get(k) is None else row.get(k)) for k in cols})
+    return buf.getvalue()
+
+
+def _save_figure(fig: Any, path: Path) -> None:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def _wrap(name: str, width: int = 14) -> str:
+    """A policy name broken at underscores into lines of about ``width`` characters."""
+    lines: list[str] = []
+    for part in name.split("_"):
+        if lines and len(lines[-1]) + 1 + len(part) <= width:
+            lines[-1] += "_" + part
+        else:
+            lines.append(part)
+    return "_\n".join(lines)
+
+
+def _bar_chart(task: str, metric: str, rows: Sequence[dict[str, Any]],
+               scenarios: Sequence[str], policies: Sequence[str], path: Path) -> None:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(max(5.0, 1.1 * len(policies) + 2), 3.6))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    width = 0.8 / max(1, len(scenarios))
+    x = np.arange(len(policies))
+    by = {(r["scenario"], r["policy"]): r for r in rows}
+    for i, scenario in enumerate(scenarios):
+        means, lo, hi = [], [], []
+        for p in policies:
+            agg = (by.get((scenario, p)) or {}).get("metrics", {}).get(metric) or {}
+            m = agg.get("mean")
+            means.append(np.nan if m is None else m)
+            if m is None:
+                lo.append(0.0), hi.append(0.0)
+            elif agg.get("ci_low") is not None:
+                lo.append(max(0.0, m - agg["ci_low"])), hi.append(max(0.0, agg["ci_high"] - m))
+            else:
+                lo.append(agg.get("std") or 0.0), hi.append(agg.get("std") or 0.0)
+        ax.bar(x + (i - (len(scenarios) - 1) / 2) * width, means, width, yerr=[lo, hi],
+               capsize=2, label=scenario)
+    info = METRICS[metric]
+    ax.set_xticks(x, [_wrap(p) for p in policies], fontsize=8)
+    ax.set_ylabel(f"{info.label} [{info.unit}]" if info.unit != "-" else info.label, fontsize=8)
+    ax.set_title(f"{task}: {metric}", fontsize=9)
+    ax.legend(fontsize=7)
+    ax.grid(axis="y", alpha=0.3)
+    fig.subplots_adjust(left=0.13, right=0.98, top=0.91, bottom=0.2)  # no tight_layout: slow
+    _save_figure(fig, path)
+
+
+def _curve_plot(task: str, family: str, scenario: str, policies: Sequence[str],
+                results: Sequence[EpisodeResult], path: Path) -> None:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.0, 3.6))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    for policy in policies:
+        curves = [r.curve for r in results if r.task == task and r.scenario == scenario
+                  and r.policy == policy and r.curve]
+        if not curves:
+            continue
+        longest = max(curves, key=lambda c: len(c["t"]))
+        t = np.asarray(longest["t"])
+        stack = np.full((len(curves), len(t)), np.nan)
+        for i, c in enumerate(curves):  # shorter (failed) episodes: NaN after their end
+            stack[i, : len(c["error"])] = c["error"][: len(t)]
+        mean = np.nanmean(stack, axis=0)
+        (line,) = ax.plot(t, mean, label=f"{policy} (mean of {len(curves)})", lw=1.2)
+        if len(curves) > 1:
+            ax.fill_between(t, np.nanmin(stack, axis=0), np.nanmax(stack, axis=0),
+                            color=line.get_color(), alpha=0.15, lw=0)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(ERROR_SIGNAL_LABEL[family])
+    ax.set_title(f"{task} ({scenario}): best {len(policies)} policies", fontsize=9)
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    fig.subplots_adjust(left=0.13, right=0.98, top=0.91, bottom=0.14)
+    _save_figure(fig, path)
+
+
+def write_plots(out: Path, plan: Plan, rows: Sequence[dict[str, Any]],
+                results: Sequence[EpisodeResult]) -> list[Path]:
+    """Bar charts per task and metric (CI, else std error bars); error curves of the top 3."""
+    cfg = plan.config
+    paths: list[Path] = []
+    plots = out / PLOTS_DIR
+    for task in cfg.tasks:
+        family = plan.families[task]
+        task_rows = [r for r in rows if r["task"] == task]
+        if not task_rows:
+            continue
+        scenarios = [s for s in cfg.scenarios if any(r["scenario"] == s for r in task_rows)]
+        policies = [p for p in cfg.policies if any(r["policy"] == p for r in task_rows)]
+        for metric in ("return", *KEY_METRICS[family], "failure_rate"):
+            path = plots / f"bar_{task}_{metric}.png"
+            _bar_chart(task, metric, task_rows, scenarios, policies, path)
+            paths.append(path)
+        ref = "nominal" if "nominal" in scenarios else scenarios[0]
+        best = [r["policy"] for r in sorted(task_rows, key=lambda r: r["rank"])
+                if r["scenario"] == ref][:3]
+        path = plots / f"curves_{task}.png"
+        _curve_plot(task, family, ref, best, results, path)
+        paths.append(path)
+    return paths
+
+
+def write_outputs(out: str | Path, plan: Plan, rows: Sequence[dict[str, Any]],
+                  results: Sequence[EpisodeResult], meta: dict[str, Any],
+                  plots: bool = True) -> list[Path]:
+    """Write leaderboard.md/.json/.csv and the plots into ``out``; returns the paths."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / "leaderboard.json", to_json(rows, results, meta))
+    atomic_write_text(out / "leaderboard.csv", to_csv(results))
+    atomic_write_text(out / "leaderboard.md", markdown(plan, rows, meta))
+    paths = [out / name for name in OUTPUT_FILES]
+    if plots:
+        paths += write_plots(out, plan, rows, results)
+    return paths
+
+
+# short column headers of the terminal tables
+SHORT = {"rms_config_error": "RMS err", "max_config_error": "max err",
+         "control_effort_normalized": "effort", "chattering": "chatter",
+         "rms_tip_drift": "RMS drift", "final_shape_error": "shape err", "rms_e1": "RMS e1",
+         "rms_e2": "RMS e2", "min_beta": "min beta"}
+
+
+def _g3(x: Any) -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "-"
+    return f"{x:.3g}"
+
+
+def print_tables(plan: Plan, rows: Sequence[dict[str, Any]], console: Any) -> None:
+    """The ranked table of each task, in the terminal (means; the files have the CIs)."""
+    from rich import box
+    from rich.table import Table
+
+    for task, tc in plan.config.tasks.items():
+        family = plan.families[task]
+        task_rows = [r for r in rows if r["task"] == task]
+        if not task_rows:
+            continue
+        table = Table(title=f"{task} ({family}): ranked by {tc.rank_by}", title_justify="left",
+                      box=box.SIMPLE_HEAD, pad_edge=False)
+        table.add_column("scenario", no_wrap=True)
+        table.add_column("#", justify="right")
+        table.add_column("policy", no_wrap=True)
+        table.add_column("return", justify="right", no_wrap=True)
+        for k in KEY_METRICS[family]:
+            table.add_column(SHORT.get(k, k), justify="right", no_wrap=True)
+        table.add_column("fail", justify="right")
+        table.add_column("n", justify="right")
+        last = None
+        for i, r in enumerate(task_rows):
+            m = r["metrics"]
+            ret = m["return"]
+            ret_text = _g3(ret["mean"])
+            if r["episodes"] > 1 and ret["std"] is not None:
+                ret_text += f" ± {_g3(ret['std'])}"
+            end = i + 1 < len(task_rows) and task_rows[i + 1]["scenario"] != r["scenario"]
+            table.add_row(r["scenario"] if r["scenario"] != last else "", str(r["rank"]),
+                          r["policy"], ret_text,
+                          *(_g3((m.get(k) or {}).get("mean")) for k in KEY_METRICS[family]),
+                          _g3(m["failure_rate"]["mean"]), str(r["episodes"]),
+                          end_section=end)
+            last = r["scenario"]
+        console.print(table)

@@ -1,0 +1,371 @@
+"""Run the leaderboard's episodes: every (task, scenario, policy, seed), in parallel.
+
+Each episode is a pure function of its :class:`EpisodeSpec` (:func:`run_episode`): the env
+is made from the spec's id and kwargs, the policy from the spec's registry entry, and the
+env is reset with the spec's seed. So the results do not depend on the number of worker
+processes or on the order in which they finish; :func:`run_episodes` returns them sorted by
+spec. A policy or env that raises inside an episode gives a failed episode carrying the
+exception text, not a crash of the run. Ctrl-C stops the run and keeps the finished episodes.
+"""
+
+from __future__ import annotations
+
+import copy
+import importlib
+import inspect
+import logging
+import math
+import multiprocessing
+import os
+import random
+import signal
+import traceback
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from octarm_gym.leaderboard.config import LeaderboardConfig
+from octarm_gym.leaderboard.metrics import TASKS, episode_metrics, error_signal, metric_names
+from octarm_gym.leaderboard.policies import PolicyEntry, PolicyRegistry
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True, eq=False)
+class EpisodeSpec:
+    """Everything one episode depends on (picklable, shipped to a worker process)."""
+
+    order: tuple[int, int, int, int]  # (task, scenario, policy, seed) indices: the sort key
+    task: str  # the leaderboard's task name, e.g. "tracking_sines"
+    family: str  # the env's task family: "tracking" | "self_motion" | "teleop"
+    scenario: str
+    policy: str
+    seed_index: int
+    seed: int
+    env_id: str
+    env_kwargs: dict[str, Any]
+    entry: PolicyEntry
+    overrides: dict[str, Any] = field(default_factory=dict)
+    episode_seconds: float = 10.0
+    curve_points: int = 200
+
+    @property
+    def key(self) -> tuple[str, str, str, int]:
+        return (self.task, self.scenario, self.policy, self.seed_index)
+
+
+@dataclass
+class EpisodeResult:
+    """One episode's identity, metrics (:func:`~metrics.episode_metrics`) and error curve."""
+
+    order: tuple[int, int, int, int]
+    task: str
+    family: str
+    scenario: str
+    policy: str
+    seed_index: int
+    seed: int
+    metrics: dict[str, Any]
+    curve: dict[str, list[float]] | None = None
+    traceback: str | None = None
+
+    @property
+    def failed(self) -> bool:
+        return bool(self.metrics.get("failed"))
+
+    def row(self) -> dict[str, Any]:
+        """Identity and metrics as one flat dict (a CSV row)."""
+        return {"task": self.task, "family": self.family, "scenario": self.scenario,
+                "policy": self.policy, "seed_index": self.seed_index, "seed": self.seed,
+                **self.metrics}
+
+
+@dataclass
+class Plan:
+    """The episodes to run, and the (task, policy) pairs skipped as not applicable."""
+
+    config: LeaderboardConfig
+    specs: list[EpisodeSpec]
+    families: dict[str, str]  # task name -> task family
+    skipped: list[tuple[str, str]]  # (task, policy): the policy does not apply to the task
+    skipped_scenarios: list[tuple[str, str]] = field(default_factory=list)  # (task, scenario)
+
+
+def ensure_envs_registered() -> None:
+    """Import the package so that its env ids are registered with Gymnasium."""
+    importlib.import_module("octarm_gym")
+    try:
+        importlib.import_module("octarm_gym.envs")
+    except ModuleNotFoundError as exc:  # pragma: no cover - a build without envs
+        if exc.name != "octarm_gym.envs":
+            raise
+
+
+def env_kwargs(cfg: LeaderboardConfig, task: str, scenario: str) -> dict[str, Any]:
+    """The task's kwargs, then the scenario's, then ``episode_seconds``."""
+    return {**cfg.tasks[task].kwargs, **cfg.scenarios[scenario],
+            "episode_seconds": cfg.episode_seconds}
+
+
+def _probe_family(env_id: str, kwargs: dict[str, Any], where: str) -> str:
+    import gymnasium as gym
+
+    try:
+        env = gym.make(env_id, **kwargs)
+    except Exception as exc:  # any reason the env cannot be made is a config error
+        raise ValueError(f"{where}: cannot make {env_id!r} with {kwargs}: "
+                         f"{type(exc).__name__}: {exc}") from None
+    try:
+        family = getattr(env.unwrapped, "task", None)
+    finally:
+        env.close()
+    if family not in TASKS:
+        raise ValueError(f"{where}: env {env_id!r} has task {family!r}; the leaderboard "
+                         f"knows {list(TASKS)}")
+    return family
+
+
+def build_plan(cfg: LeaderboardConfig, registry: PolicyRegistry) -> Plan:
+    """All episode specs of a (selected) config; checks every env can be made first.
+
+    Raises ValueError (before any episode runs) when a (task, scenario) env cannot be made
+    or a task's ``rank_by`` is not a metric of its family.
+    """
+    ensure_envs_registered()
+    families: dict[str, str] = {}
+    skipped_scenarios = [(t, s) for t, tc in cfg.tasks.items() for s in cfg.scenarios
+                         if not tc.applies_to(s)]
+    for task, tc in cfg.tasks.items():
+        probes = [(s, env_kwargs(cfg, task, s)) for s in cfg.scenarios if tc.applies_to(s)]
+        if not probes:  # no chosen scenario applies: the family still names the task
+            probes = [("(none)", {**tc.kwargs, "episode_seconds": cfg.episode_seconds})]
+        for scenario, kwargs in probes:
+            fam = _probe_family(tc.env_id, kwargs, f"task {task!r}, scenario {scenario!r}")
+            if families.setdefault(task, fam) != fam:
+                raise ValueError(f"task {task!r}: scenario {scenario!r} changes the task "
+                                 f"family from {families[task]!r} to {fam!r}")
+        valid = (*metric_names(families[task]), "failure_rate")
+        if tc.rank_by not in valid:
+            raise ValueError(f"task {task!r}: rank_by {tc.rank_by!r} is not a metric of "
+                             f"{families[task]!r} tasks; valid ones are {list(valid)}")
+    specs: list[EpisodeSpec] = []
+    skipped: list[tuple[str, str]] = []
+    for ti, (task, tc) in enumerate(cfg.tasks.items()):
+        for pi, (policy, overrides) in enumerate(cfg.policies.items()):
+            entry = registry.get(policy)
+            if not entry.applies_to(families[task]):
+                skipped.append((task, policy))
+                continue
+            for si, scenario in enumerate(cfg.scenarios):
+                if not tc.applies_to(scenario):
+                    continue
+                kwargs = env_kwargs(cfg, task, scenario)
+                for k, seed in enumerate(cfg.episode_seeds):
+                    specs.append(EpisodeSpec(
+                        order=(ti, si, pi, k), task=task, family=families[task],
+                        scenario=scenario, policy=policy, seed_index=k, seed=seed,
+                        env_id=tc.env_id, env_kwargs=kwargs, entry=entry,
+                        overrides=dict(overrides), episode_seconds=cfg.episode_seconds,
+                        curve_points=cfg.curve_points))
+    specs.sort(key=lambda s: s.order)
+    if skipped:
+        log.debug("not applicable, skipped: %s", skipped)
+    return Plan(cfg, specs, families, skipped, skipped_scenarios)
+
+
+def _copy_info(info: dict[str, Any]) -> dict[str, Any]:
+    return {k: (np.array(v, copy=True) if isinstance(v, np.ndarray) else v)
+            for k, v in info.items()}
+
+
+def _curve(family: str, infos: list[dict[str, Any]], control_dt: float,
+           points: int) -> dict[str, list[float]] | None:
+    if not infos:
+        return None
+    err = error_signal(family, infos)
+    t = np.array([float(info.get("time", (i + 1) * control_dt)) for i, info in enumerate(infos)])
+    idx = np.unique(np.linspace(0, len(infos) - 1, min(points, len(infos))).round().astype(int))
+    return {"t": t[idx].tolist(), "error": err[idx].tolist()}
+
+
+def _reset_policy(policy: Any, seed: int) -> None:
+    """``policy.reset(seed=seed)`` if it takes a seed, ``policy.reset()`` if it has one."""
+    reset = getattr(policy, "reset", None)
+    if not callable(reset):
+        return
+    try:
+        params = inspect.signature(reset).parameters
+    except (TypeError, ValueError):  # pragma: no cover - builtins without a signature
+        params = {}
+    if "seed" in params or any(p.kind is p.VAR_KEYWORD for p in params.values()):
+        reset(seed=seed)
+    else:
+        reset()
+
+
+def run_episode(spec: EpisodeSpec) -> EpisodeResult:
+    """Run one episode; exceptions become a failed episode with their text."""
+    import gymnasium as gym
+
+    ensure_envs_registered()
+    # policies that draw from the global generators see the same numbers in every process
+    np.random.seed(spec.seed)
+    random.seed(spec.seed)
+    infos: list[dict[str, Any]] = []
+    rewards: list[float] = []
+    actions: list[np.ndarray] = []
+    terminated = False
+    error = tb = None
+    control_dt = spec.episode_seconds  # replaced by the env's below
+    action_scale = None
+    env = None
+    try:
+        # copies: in-process, nothing an env or policy mutates leaks into the next episode
+        env = gym.make(spec.env_id, **copy.deepcopy(spec.env_kwargs))
+        u = env.unwrapped
+        control_dt = float(u.control_dt)
+        action_scale = np.asarray(u.action_scale, dtype=float)
+        policy = spec.entry.make(env, **copy.deepcopy(spec.overrides))
+        obs, _ = env.reset(seed=spec.seed)
+        env.action_space.seed(spec.seed)
+        _reset_policy(policy, spec.seed)
+        low, high = env.action_space.low, env.action_space.high
+        max_steps = int(math.ceil(spec.episode_seconds / control_dt)) + 10  # safety cap
+        state = None
+        for step in range(max_steps):
+            action, state = policy.predict(obs, state=state,
+                                           episode_start=np.array([step == 0]),
+                                           deterministic=True)
+            action = np.asarray(action, dtype=env.action_space.dtype).reshape(
+                env.action_space.shape)
+            obs, reward, term, trunc, info = env.step(action)
+            infos.append(_copy_info(info))
+            rewards.append(float(reward))
+            actions.append(np.clip(action, low, high).astype(float))
+            if term or trunc:
+                terminated = bool(term)
+                break
+    except Exception as exc:
+        error = f"{type(exc).__name__}: {exc}"
+        tb = traceback.format_exc(limit=20)
+    finally:
+        if env is not None:
+            try:
+                env.close()
+            except Exception:  # pragma: no cover - closing must not hide the result
+                pass
+    try:
+        metrics = episode_metrics(spec.family, infos, rewards,
+                                  np.asarray(actions).reshape(len(actions), -1),
+                                  control_dt, action_scale, terminated, error)
+        curve = _curve(spec.family, infos, control_dt, spec.curve_points)
+    except Exception as exc:  # infos without the keys the metrics need, ...
+        error = error or f"{type(exc).__name__}: {exc}"
+        tb = tb or traceback.format_exc(limit=20)
+        metrics = episode_metrics(spec.family, [], [], np.zeros((0, 1)), 1.0, None,
+                                  terminated, error)
+        metrics["steps"] = len(infos)
+        curve = None
+    return EpisodeResult(spec.order, spec.task, spec.family, spec.scenario, spec.policy,
+                         spec.seed_index, spec.seed, metrics, curve, tb)
+
+
+def _crashed(spec: EpisodeSpec, why: str) -> EpisodeResult:
+    metrics = episode_metrics(spec.family, [], [], np.zeros((0, 1)), 1.0, None, False, why)
+    return EpisodeResult(spec.order, spec.task, spec.family, spec.scenario, spec.policy,
+                         spec.seed_index, spec.seed, metrics, None, None)
+
+
+def _worker_init() -> None:
+    # Ctrl-C goes to the whole process group: the parent handles it, workers ignore it
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def default_workers() -> int:
+    return max(1, min(2, os.cpu_count() or 1))
+
+
+@dataclass
+class RunOutcome:
+    results: list[EpisodeResult]
+    interrupted: bool = False
+
+
+def run_episodes(specs: Sequence[EpisodeSpec], workers: int = 1, progress: bool = True,
+                 console: Any = None,
+                 on_result: Callable[[EpisodeResult], None] | None = None) -> RunOutcome:
+    """Run the episodes, in-process (``workers == 1``) or in a pool of spawned processes.
+
+    Returns the results sorted by spec, and whether Ctrl-C stopped the run early (then only
+    the finished episodes are returned).
+    """
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    if workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {workers}")
+    specs = sorted(specs, key=lambda s: s.order)
+    results: list[EpisodeResult] = []
+    interrupted = False
+    bar = Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+                   TimeElapsedColumn(), TextColumn("eta"), TimeRemainingColumn(),
+                   console=console, disable=not progress, transient=False)
+
+    def done(res: EpisodeResult) -> None:
+        results.append(res)
+        if res.failed:
+            log.debug("failed: %s %s", res.row()["policy"], res.metrics.get("failure_reason"))
+        if on_result is not None:
+            on_result(res)
+        bar.advance(bar_task)
+
+    with bar:
+        bar_task = bar.add_task("episodes", total=len(specs))
+        if workers == 1 or len(specs) <= 1:
+            try:
+                for spec in specs:
+                    bar.update(bar_task, description=f"{spec.task} {spec.policy}")
+                    done(run_episode(spec))
+            except KeyboardInterrupt:
+                interrupted = True
+        else:
+            interrupted = _run_pool(specs, min(workers, len(specs)), done)
+    results.sort(key=lambda r: r.order)
+    return RunOutcome(results, interrupted)
+
+
+def _run_pool(specs: Sequence[EpisodeSpec], workers: int,
+              done: Callable[[EpisodeResult], None]) -> bool:
+    ctx = multiprocessing.get_context("spawn")  # no fork of a process with threads
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
+    futures: dict[Future, EpisodeSpec] = {}
+    try:
+        for spec in specs:
+            futures[pool.submit(run_episode, spec)] = spec
+        pending = set(futures)
+        while pending:
+            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in sorted(finished, key=lambda f: futures[f].order):
+                try:
+                    done(fut.result())
+                except BrokenProcessPool as exc:
+                    done(_crashed(futures[fut], f"worker process died: {exc}"))
+                except Exception as exc:  # e.g. a result that cannot be pickled
+                    done(_crashed(futures[fut], f"{type(exc).__name__}: {exc}"))
+    except KeyboardInterrupt:
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in list((getattr(pool, "_processes", None) or {}).values()):
+            proc.terminate()  # the pool's own workers, started above
+        return True
+    pool.shutdown(wait=True)
+    return False

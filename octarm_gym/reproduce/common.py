@@ -1,0 +1,182 @@
+"""Helpers shared by the chapter reproductions: rollouts, figures, atomic writes.
+
+Figures are drawn on :class:`matplotlib.figure.Figure` with the Agg canvas (no pyplot, no
+global backend switch, no display needed). Every file is written atomically: to a temporary
+file in the target directory, then :func:`os.replace`, so an interrupted run never leaves a
+half-written PNG or JSON behind.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "Rollout", "rollout", "new_figure", "save_figure", "write_json", "atomic_write",
+    "to_jsonable", "plot_dof_grid", "PLANAR_DOF_LABELS", "PLANAR_ERROR_UNITS",
+    "PLANAR_FORCE_UNITS",
+]
+
+PLANAR_DOF_LABELS = ("s1", "k1", "s2", "k2", "s3", "k3")
+PLANAR_ERROR_UNITS = ("m", "1/m", "m", "1/m", "m", "1/m")
+PLANAR_FORCE_UNITS = ("N", "N m^2", "N", "N m^2", "N", "N m^2")
+
+
+# ---------------------------------------------------------------------------- files
+def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
+    """Call ``write(tmp_path)`` on a temporary file beside ``path``, then move it into place."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    return path
+
+
+def to_jsonable(obj: Any) -> Any:
+    """Numpy scalars/arrays to Python, non-finite floats to None (strict JSON)."""
+    if isinstance(obj, Mapping):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return to_jsonable(obj.tolist())
+    if isinstance(obj, (np.bool_, bool)):
+        return bool(obj)
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        x = float(obj)
+        return x if math.isfinite(x) else None
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+def write_json(path: str | Path, data: Any) -> Path:
+    """Write ``data`` as indented strict JSON, atomically."""
+    text = json.dumps(to_jsonable(data), indent=2, sort_keys=False, allow_nan=False) + "\n"
+    return atomic_write(path, lambda tmp: tmp.write_text(text))
+
+
+# ---------------------------------------------------------------------------- figures
+def new_figure(nrows: int = 1, ncols: int = 1, figsize: tuple[float, float] = (10.0, 7.0),
+               sharex: bool = True) -> tuple[Any, np.ndarray]:
+    """A Figure on the Agg canvas and its axes array ``(nrows, ncols)``."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(nrows, ncols, sharex=sharex, squeeze=False)
+    return fig, axes
+
+
+def save_figure(fig: Any, path: str | Path, dpi: int = 110) -> Path:
+    """Save ``fig`` as PNG at ``path``, atomically."""
+    return atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=dpi))
+
+
+def plot_dof_grid(path: str | Path, t: np.ndarray, series: Mapping[str, np.ndarray],
+                  title: str, ylabel: str, units: Sequence[str] = PLANAR_ERROR_UNITS,
+                  labels: Sequence[str] = PLANAR_DOF_LABELS, ylims: Sequence[Any] | None = None,
+                  ncols: int = 2, yscale: str = "linear") -> Path:
+    """One subplot per DOF (rows of ``ncols``), each curve of ``series`` in it.
+
+    ``series`` maps a legend label to ``y`` ``(T, n)`` sampled at ``t``, or to a pair
+    ``(t_own, y)`` (curves of different lengths, e.g. an episode that terminated early).
+    ``ylabel`` is prefixed to each DOF's label, e.g. ``"e"`` -> ``"e s1 [m]"``.
+    """
+    n = len(labels)
+    nrows = int(math.ceil(n / ncols))
+    fig, axes = new_figure(nrows, ncols, figsize=(11.0, 2.3 * nrows + 0.8))
+    for j in range(n):
+        ax = axes[j // ncols, j % ncols]
+        for name, y in series.items():
+            tt, yy = y if isinstance(y, tuple) else (t, y)
+            ax.plot(tt, np.asarray(yy)[:, j], lw=0.9, label=name)
+        ax.set_ylabel(f"{ylabel} {labels[j]} [{units[j]}]")
+        ax.set_yscale(yscale)
+        ax.grid(True, alpha=0.3)
+        if ylims is not None and ylims[j] is not None:
+            ax.set_ylim(*ylims[j])
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    if len(series) > 1:
+        axes[0, 0].legend(fontsize=8, loc="best")
+    fig.suptitle(title, fontsize=11)
+    return save_figure(fig, path)
+
+
+# ---------------------------------------------------------------------------- rollouts
+@dataclass
+class Rollout:
+    """One closed-loop episode: ``obs`` ``(T+1, obs_dim)`` (with the reset observation),
+    ``actions`` ``(T, n_a)``, ``rewards`` ``(T,)``, ``infos`` (T dicts), ``t`` ``(T,)`` the
+    time after each step, ``terminated``, and the policy's ``saturation_rate``."""
+
+    obs: np.ndarray
+    actions: np.ndarray
+    rewards: np.ndarray
+    infos: list[dict[str, Any]]
+    t: np.ndarray
+    terminated: bool
+    truncated: bool
+    control_dt: float
+    action_scale: np.ndarray
+    policy_saturation_rate: float = math.nan
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def stack(self, key: str) -> np.ndarray:
+        """``info[key]`` of every step as an array ``(T, ...)``."""
+        return np.asarray([info[key] for info in self.infos], dtype=float)
+
+
+def _copy(v: Any) -> Any:
+    return np.array(v, copy=True) if isinstance(v, np.ndarray) else v
+
+
+def rollout(env: Any, policy: Any, seed: int | None = 0, max_steps: int | None = None
+            ) -> Rollout:
+    """Run ``policy`` on ``env`` from ``env.reset(seed=seed)`` until it terminates or
+    truncates (or ``max_steps``); the policy sees only the observations."""
+    u = env.unwrapped
+    obs, _ = env.reset(seed=seed)
+    if hasattr(policy, "reset"):
+        policy.reset()
+    obs_list = [np.array(obs, dtype=float, copy=True)]
+    actions, rewards, infos = [], [], []
+    terminated = truncated = False
+    step = 0
+    while max_steps is None or step < max_steps:
+        action, _ = policy.predict(obs, deterministic=True)
+        obs, reward, terminated, truncated, info = env.step(action)
+        obs_list.append(np.array(obs, dtype=float, copy=True))
+        actions.append(np.array(action, dtype=float, copy=True))
+        rewards.append(float(reward))
+        infos.append({k: _copy(v) for k, v in info.items()})
+        step += 1
+        if terminated or truncated:
+            break
+    t = np.array([float(info.get("time", (i + 1) * u.control_dt))
+                  for i, info in enumerate(infos)])
+    return Rollout(np.asarray(obs_list), np.asarray(actions).reshape(len(actions), -1),
+                   np.asarray(rewards), infos, t, bool(terminated), bool(truncated),
+                   float(u.control_dt), np.asarray(u.action_scale, dtype=float),
+                   float(getattr(policy, "saturation_rate", math.nan)))
