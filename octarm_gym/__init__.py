@@ -12,4 +12,8 @@ try:
 except PackageNotFoundError:  # pragma: no cover - running from a bare source tree
     __version__ = "0.0.0+unknown"
 
-__all__ = ["__version__"]
+from octarm_gym.registration import register_envs
+
+register_envs()
+
+__all__ = ["__version__", "register_envs"]

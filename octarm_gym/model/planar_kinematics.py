@@ -16,12 +16,15 @@ from octarm_gym.model.batching import broadcast_batch
 BASES = ("upright", "inverted")
 
 
+_SIGNS = {"upright": np.array([1.0, 1.0]), "inverted": np.array([1.0, -1.0])}
+_TIP_POINTS: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+
 def _base_sign(base: str) -> np.ndarray:
-    if base == "upright":
-        return np.array([1.0, 1.0])
-    if base == "inverted":
-        return np.array([1.0, -1.0])
-    raise ValueError(f"base must be one of {BASES}, got {base!r}")
+    try:
+        return _SIGNS[base]
+    except (KeyError, TypeError):
+        raise ValueError(f"base must be one of {BASES}, got {base!r}") from None
 
 
 def _n_sections(q: np.ndarray) -> int:
@@ -31,21 +34,17 @@ def _n_sections(q: np.ndarray) -> int:
     return n2 // 2
 
 
-def planar_points(q: np.ndarray, sections: np.ndarray, us: np.ndarray,
-                  qd: np.ndarray | None = None, base: str = "upright"
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Positions ``(..., P, 2)``, Jacobians ``(..., P, 2, 2n)`` and their time derivatives
-    ``(..., P, 2, 2n)`` of the material points ``u = us[p]`` of sections ``sections[p]``."""
+def _tip_points(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The (validated) point set of the section tips, cached per section count."""
+    if n not in _TIP_POINTS:
+        _TIP_POINTS[n] = (np.arange(n, dtype=np.int64), np.ones(n))
+    return _TIP_POINTS[n]
+
+
+def _evaluate(q, qd, sections: np.ndarray, us: np.ndarray, base: str):
+    """``planar_points`` without validating the point set (callers pass a valid one)."""
     n = _n_sections(q)
     sign = _base_sign(base)
-    sections = np.asarray(sections, dtype=np.int64).reshape(-1)
-    us = np.asarray(us, dtype=np.float64).reshape(-1)
-    if sections.shape != us.shape:
-        raise ValueError(f"sections and us must have the same length, got {sections.shape}, {us.shape}")
-    if np.any((sections < 0) | (sections >= n)):
-        raise ValueError(f"section indices must lie in [0, {n - 1}], got {np.unique(sections)}")
-    if np.any((us < 0) | (us > 1)):
-        raise ValueError("material coordinates us must lie in [0, 1]")
     if qd is None:
         (Q,), lead = broadcast_batch((q, 2 * n, "q"))
         QD = np.zeros_like(Q)
@@ -56,18 +55,35 @@ def planar_points(q: np.ndarray, sections: np.ndarray, us: np.ndarray,
     jac = np.empty((B, P, 2, 2 * n))
     jac_dot = np.empty((B, P, 2, 2 * n))
     K.points_batch(Q, QD, sections, us, pos, jac, jac_dot)
-    pos *= sign
-    jac *= sign[:, None]
-    jac_dot *= sign[:, None]
+    if base != "upright":
+        pos *= sign
+        jac *= sign[:, None]
+        jac_dot *= sign[:, None]
     return (pos.reshape(lead + (P, 2)), jac.reshape(lead + (P, 2, 2 * n)),
             jac_dot.reshape(lead + (P, 2, 2 * n)))
 
 
+def planar_points(q: np.ndarray, sections: np.ndarray, us: np.ndarray,
+                  qd: np.ndarray | None = None, base: str = "upright"
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Positions ``(..., P, 2)``, Jacobians ``(..., P, 2, 2n)`` and their time derivatives
+    ``(..., P, 2, 2n)`` of the material points ``u = us[p]`` of sections ``sections[p]``."""
+    n = _n_sections(q)
+    _base_sign(base)
+    sections = np.asarray(sections, dtype=np.int64).reshape(-1)
+    us = np.asarray(us, dtype=np.float64).reshape(-1)
+    if sections.shape != us.shape:
+        raise ValueError(f"sections and us must have the same length, got {sections.shape}, {us.shape}")
+    if sections.size and (sections.min() < 0 or sections.max() >= n):
+        raise ValueError(f"section indices must lie in [0, {n - 1}], got {np.unique(sections)}")
+    if us.size and (us.min() < 0 or us.max() > 1):
+        raise ValueError("material coordinates us must lie in [0, 1]")
+    return _evaluate(q, qd, sections, us, base)
+
+
 def planar_section_tips(q: np.ndarray, base: str = "upright") -> np.ndarray:
     """Tip of every section, ``(..., n, 2)``: ``P_i`` of thesis (2.12) applied recursively."""
-    n = _n_sections(q)
-    pos, _, _ = planar_points(q, np.arange(n), np.ones(n), base=base)
-    return pos
+    return _evaluate(q, None, *_tip_points(_n_sections(q)), base)[0]
 
 
 def planar_tip(q: np.ndarray, base: str = "upright") -> np.ndarray:
@@ -75,18 +91,21 @@ def planar_tip(q: np.ndarray, base: str = "upright") -> np.ndarray:
     return planar_section_tips(q, base=base)[..., -1, :]
 
 
+def planar_tip_terms(q: np.ndarray, qd: np.ndarray | None = None, base: str = "upright"
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Tip position ``(..., 2)``, Jacobian ``(..., 2, 2n)`` and its time derivative in one call."""
+    pos, jac, jac_dot = _evaluate(q, qd, *_tip_points(_n_sections(q)), base)
+    return pos[..., -1, :], jac[..., -1, :, :], jac_dot[..., -1, :, :]
+
+
 def planar_jacobian(q: np.ndarray, base: str = "upright") -> np.ndarray:
     """Tip Jacobian ``d(X, Z)/dq``, ``(..., 2, 2n)``, analytic."""
-    n = _n_sections(q)
-    _, jac, _ = planar_points(q, [n - 1], [1.0], base=base)
-    return jac[..., 0, :, :]
+    return planar_tip_terms(q, base=base)[1]
 
 
 def planar_jacobian_dot(q: np.ndarray, qd: np.ndarray, base: str = "upright") -> np.ndarray:
     """Time derivative of the tip Jacobian along ``qd``, ``(..., 2, 2n)``, analytic."""
-    n = _n_sections(q)
-    _, _, jac_dot = planar_points(q, [n - 1], [1.0], qd=qd, base=base)
-    return jac_dot[..., 0, :, :]
+    return planar_tip_terms(q, qd, base=base)[2]
 
 
 def planar_backbone(q: np.ndarray, points_per_section: int = 20, base: str = "upright"
@@ -110,6 +129,7 @@ def planar_tip_angle(q: np.ndarray) -> np.ndarray:
 
 
 __all__ = [
-    "BASES", "planar_points", "planar_section_tips", "planar_tip", "planar_jacobian",
+    "BASES", "planar_points", "planar_section_tips", "planar_tip", "planar_tip_terms",
+    "planar_jacobian",
     "planar_jacobian_dot", "planar_backbone", "planar_tip_angle",
 ]

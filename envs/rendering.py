@@ -1,0 +1,149 @@
+"""Matplotlib renderers of the OctArm envs (Agg; one figure per env, artists updated per frame).
+
+Planar tasks draw the X-Z plane of the base frame: the backbone of every section (one colour
+each), the tip (black dot), the target (red cross: the desired configuration's tip for
+tracking, the tip target for self-motion, the operator's ``x_d`` for teleoperation), a dashed
+ghost (the desired configuration for tracking, the goal shape for self-motion) and, for
+teleoperation, the master arm's links. The spatial (kinematic self-motion) arm is drawn in two
+orthographic views, front (X-Z) and side (Y-Z).
+
+Frames use blitting: the static background (axes, grid, labels) is drawn once and cached,
+each frame restores it and draws only the moving artists (about 100 frames/s at 320x320).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+SIZE_PX = 320
+DPI = 100
+SECTION_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd")
+_PLANAR_VIEW = (("X", "Z"), np.eye(2))
+_SPATIAL_VIEWS = ((("X", "Z"), np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])),
+                  (("Y", "Z"), np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])))
+
+
+class _View:
+    """The artists of one projection of the scene."""
+
+    def __init__(self, ax, n_sections: int, proj: np.ndarray, with_master: bool) -> None:
+        self.ax, self.proj = ax, proj
+        self.ghost, = ax.plot([], [], ls="--", color="0.55", lw=1.0)
+        self.sections = [ax.plot([], [], color=SECTION_COLORS[i % 4], lw=3.0,
+                                 solid_capstyle="round")[0] for i in range(n_sections)]
+        self.tip, = ax.plot([], [], "o", color="k", ms=4)
+        self.target, = ax.plot([], [], "x", color="crimson", ms=7, mew=1.5)
+        self.master = (ax.plot([], [], "-o", color="0.35", lw=1.5, ms=3)[0]
+                       if with_master else None)
+        self.artists = [self.ghost, *self.sections, self.tip, self.target] + (
+            [self.master] if self.master is not None else [])
+        for art in self.artists:
+            art.set_animated(True)
+
+    def _p(self, pts: np.ndarray) -> np.ndarray:
+        return np.asarray(pts, dtype=float) @ self.proj.T
+
+    def update(self, data: dict[str, Any]) -> None:
+        pts = self._p(data["backbone"])
+        n = len(self.sections)
+        pps = (pts.shape[0] - 1) // n
+        for i, line in enumerate(self.sections):
+            seg = pts[i * pps:(i + 1) * pps + 1]
+            line.set_data(seg[:, 0], seg[:, 1])
+        self.tip.set_data(pts[-1:, 0], pts[-1:, 1])
+        if data.get("ghost") is not None:
+            g = self._p(data["ghost"])
+            self.ghost.set_data(g[:, 0], g[:, 1])
+        if data.get("target") is not None:
+            t = self._p(np.asarray(data["target"])[None])
+            self.target.set_data(t[:, 0], t[:, 1])
+        if self.master is not None and data.get("master") is not None:
+            m = self._p(data["master"])
+            self.master.set_data(m[:, 0], m[:, 1])
+
+
+class ArmRenderer:
+    """Reusable figure for one env; ``render(data)`` returns an RGB ``uint8`` frame
+    (``None`` in human mode)."""
+
+    def __init__(self, n_sections: int, reach: float, spatial: bool, human: bool,
+                 with_master: bool = False) -> None:
+        self.human = human
+        size = SIZE_PX / DPI
+        if human:
+            import matplotlib.pyplot as plt
+            self.fig = plt.figure(figsize=(size, size), dpi=DPI)
+            self._interactive = type(self.fig.canvas).__name__ != "FigureCanvasAgg"
+        else:
+            self.fig = Figure(figsize=(size, size), dpi=DPI)
+            FigureCanvasAgg(self.fig)
+            self._interactive = False
+        views = _SPATIAL_VIEWS if spatial else (_PLANAR_VIEW,)
+        # the planar arm stands on its base (Z >= 0 mostly); the spatial one may curl anywhere
+        L = reach
+        x_lim = (-0.65 * L, 0.65 * L) if spatial else (-0.75 * L, 0.75 * L)
+        z_lim = (-0.55 * L, 0.75 * L) if spatial else (-0.35 * L, 1.15 * L)
+        boxes = ([(0.12, 0.20, 0.40, 0.62), (0.59, 0.20, 0.40, 0.62)] if spatial
+                 else [(0.14, 0.11, 0.82, 0.80)])
+        self.views = []
+        for ((xl, zl), proj), box in zip(views, boxes, strict=True):
+            ax = self.fig.add_axes(box)
+            ax.set_xlim(*x_lim)
+            ax.set_ylim(*z_lim)
+            ax.set_aspect("equal", adjustable="box")
+            ax.tick_params(labelsize=6, length=2, pad=1)
+            ax.grid(True, lw=0.3, alpha=0.5)
+            ax.set_xlabel(f"{xl} [m]", fontsize=7, labelpad=1)
+            if not self.views:  # the second spatial view shares the first one's Z label
+                ax.set_ylabel(f"{zl} [m]", fontsize=7, labelpad=1)
+            ax.axhline(0.0, color="0.3", lw=0.8)
+            ax.axvline(0.0, color="0.7", lw=0.5)
+            self.views.append(_View(ax, n_sections, proj, with_master))
+        self.title = self.fig.text(0.5, 0.955, "", ha="center", va="center", fontsize=7,
+                                   animated=True)
+        self._background = None
+
+    def render(self, data: dict[str, Any]) -> np.ndarray | None:
+        for view in self.views:
+            view.update(data)
+        self.title.set_text(f"{data.get('title', '')}   t = {data.get('time', 0.0):.2f} s")
+        canvas = self.fig.canvas
+        if self._background is None:
+            canvas.draw()
+            self._background = canvas.copy_from_bbox(self.fig.bbox)
+        else:
+            canvas.restore_region(self._background)
+        for view in self.views:
+            for art in view.artists:
+                view.ax.draw_artist(art)
+        self.fig.draw_artist(self.title)
+        if self.human:
+            if self._interactive:
+                canvas.blit(self.fig.bbox)
+                canvas.flush_events()
+            return None
+        return np.asarray(canvas.buffer_rgba())[:, :, :3].copy()
+
+    def close(self) -> None:
+        if self.human and self.fig is not None:
+            import matplotlib.pyplot as plt
+            plt.close(self.fig)
+        self.fig = None
+
+
+def make_renderer(core: Any, human: bool) -> ArmRenderer:
+    """The renderer of a task core (planar or spatial, with the master for teleoperation)."""
+    spatial = bool(getattr(core, "kinematic", False))
+    if spatial:
+        reach, n = float(core.q_max[0] + core.q_max[3]), 2
+    else:
+        p = core.nominal_params
+        reach, n = float(np.sum(p.s_max)), p.n_sections
+    return ArmRenderer(n, reach, spatial, human, with_master=core.task == "teleop")
+
+
+__all__ = ["ArmRenderer", "make_renderer", "SIZE_PX"]

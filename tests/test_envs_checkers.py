@@ -1,0 +1,45 @@
+"""Gymnasium's and stable-baselines3's env checkers pass for every id, level, mode and actuation,
+with no warning (a warning from either checker fails the test). The render modes are checked
+on one variant per id and level (each check builds new figures, which is slow)."""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium as gym
+import pytest
+from gymnasium.utils.env_checker import check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+import octarm_gym  # noqa: F401
+
+VARIANTS = [
+    ("OctArm/ConfigTracking-v0", {}),
+    ("OctArm/ConfigTracking-v0", {"trajectory": "thesis_exp", "actuation": "pneumatic"}),
+    ("OctArm/ConfigTracking-v0", {"trajectory": "sines", "noise_snr_db": 40.0, "mismatch": True,
+                                  "obs_delay_steps": 2}),
+    ("OctArm/ConfigTracking-v0", {"trajectory": "steps", "gravity": True,
+                                  "plant_scale": {"mass": 1.2, "ke": 1.2, "kb": 1.2}}),
+    ("OctArm/SelfMotion-v0", {}),
+    ("OctArm/SelfMotion-v0", {"mode": "cc"}),
+    ("OctArm/SelfMotion-v0", {"mode": "cl"}),
+    ("OctArm/SelfMotion-v0", {"mode": "co"}),
+    ("OctArm/SelfMotion-v0", {"mode": "general", "noise_snr_db": 40.0, "init": "thesis"}),
+    ("OctArm/SelfMotion-v0", {"level": "dynamic"}),
+    ("OctArm/SelfMotion-v0", {"level": "dynamic", "actuation": "pneumatic", "mismatch": True}),
+    ("OctArm/Teleop-v0", {}),
+    ("OctArm/Teleop-v0", {"trajectory": "random", "actuation": "pneumatic",
+                          "noise_snr_db": 40.0}),
+]
+
+
+@pytest.mark.parametrize(("env_id", "kwargs"), VARIANTS,
+                         ids=[f"{e.split('/')[1]}-{i}" for i, (e, _) in enumerate(VARIANTS)])
+def test_checkers_pass_without_warnings(env_id, kwargs):
+    render = not kwargs or kwargs == {"level": "dynamic"}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        env = gym.make(env_id, render_mode="rgb_array" if render else None, **kwargs)
+        check_env(env.unwrapped, skip_render_check=not render)
+        sb3_check_env(env.unwrapped, warn=True)
+        env.close()
