@@ -14,4 +14,6 @@ kp: 2500.0                 # 1/s^2  (critically damped at 50 rad/s; discrete pol
 kv: 100.0                  # 1/s     held-force loop at 100 Hz: 0.70 and 0.18)
 ramp_time: 0.5             # s, the null-space drive ramps in (the plant starts at rest)
 zoh_midpoint: true         # evaluate the model at the predicted mid-step state (held force)
-tip_feedback: measured     # measured: xdot = -gain (observed tip - target) (task-space integral action, robust to mismatch); reference: from tip(q_r)
+# measured: xdot = -gain (observed tip - tip_target), an integral action in task space that
+# removes the tip offset a model mismatch leaves; reference: xdot from tip(q_r) (exact model).
+tip_feedback: measured

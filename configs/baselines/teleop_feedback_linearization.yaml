@@ -17,5 +17,7 @@ null_space_sign: corrected   # corrected | printed (the printed (5.24): diverges
 # -limit_gain (q - band edge). limit_gain: 0 = the thesis's sub-task alone.
 limit_gain: 10.0         # 1/s
 limit_margin: 0.15       # fraction of each variable's range
-zoh_midpoint: true       # evaluate M2, N2 at the predicted mid-hold state (the env holds the force for a control period)
+# The env holds the force for a control period: evaluate M2, N2 at the predicted mid-hold
+# state, so that e2 follows (5.17) to ~1e-4 (false: the textbook M2(q) u2 + N2(q, qd)).
+zoh_midpoint: true
 F2: null                 # interaction force at the slave tip [N] (null = zero)
