@@ -30,6 +30,9 @@ REGISTRY: dict[str, tuple[str, tuple[str, ...]]] = {
                            ("tracking",)),
     "sliding_mode": ("octarm_gym.baselines.sliding_mode:SlidingModeController",
                      ("tracking",)),
+    # the same law with the boundary layer sat(r/phi) on (configs: extends sliding_mode)
+    "sliding_mode_boundary_layer": ("octarm_gym.baselines.sliding_mode:SlidingModeController",
+                                    ("tracking",)),
     # <- teleop_feedback_linearization, resolved_rate_self_motion go here
     "teleop_feedback_linearization": ("octarm_gym.baselines.teleop:TeleopFeedbackLinearization",
                                       ("teleop",)),
@@ -59,14 +62,28 @@ def baseline_tasks(name: str) -> tuple[str, ...]:
 
 
 def baseline_config(name: str) -> dict[str, Any]:
-    """The default keyword arguments of ``name`` (``configs/baselines/<name>.yaml``)."""
+    """The default keyword arguments of ``name`` (``configs/baselines/<name>.yaml``).
+
+    A YAML with ``extends: <other baseline>`` starts from the other's config and changes only
+    the keys it lists (which must exist there)."""
     _check_name(name)
     try:
-        data = load_yaml(f"baselines/{name}.yaml")
+        data = dict(load_yaml(f"baselines/{name}.yaml"))
     except FileNotFoundError:
         raise ValueError(f"baseline {name!r} has no config file "
                          f"configs/baselines/{name}.yaml") from None
-    return dict(data)
+    parent = data.pop("extends", None)
+    if parent is None:
+        return data
+    if parent == name:
+        raise ValueError(f"configs/baselines/{name}.yaml extends itself")
+    base = baseline_config(parent)
+    unknown = sorted(set(data) - set(base))
+    if unknown:
+        raise ValueError(f"configs/baselines/{name}.yaml: unknown key(s) {unknown} for "
+                         f"{parent!r}; allowed keys are {sorted(base)}")
+    base.update(data)
+    return base
 
 
 def baseline_class(name: str) -> type:

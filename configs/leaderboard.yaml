@@ -22,22 +22,22 @@ tasks:
     env_id: OctArm/ConfigTracking-v0
     kwargs: {trajectory: sines}
     rank_by: rms_config_error
-  tracking_thesis:               # the configuration trajectory of the thesis simulations
+  tracking_thesis:               # trajectory (3.24) of the thesis simulations, at its 1 kHz loop rate
     env_id: OctArm/ConfigTracking-v0
-    kwargs: {trajectory: thesis_sim}
+    kwargs: {trajectory: thesis_sim, control_hz: 1000}
     rank_by: rms_config_error
   self_motion_kinematic:          # spatial 2-section, configuration-velocity actions (4.20)
     env_id: OctArm/SelfMotion-v0
     kwargs: {level: kinematic, mode: general}
-    rank_by: rms_tip_drift
+    rank_by: return              # drift and shape goal together (a passive arm has no drift)
     scenarios: [nominal, noise]  # no dynamics: no plant mismatch, no actuators
   self_motion_dynamic:            # planar 3-section, generalized forces
     env_id: OctArm/SelfMotion-v0
     kwargs: {level: dynamic}
-    rank_by: rms_tip_drift
-  teleop:
+    rank_by: return
+  teleop:                        # trajectory (5.36), at the thesis's 1 kHz loop rate
     env_id: OctArm/Teleop-v0
-    kwargs: {}
+    kwargs: {control_hz: 1000}
     rank_by: rms_e2
 
 # name -> env kwargs merged over the task's kwargs
@@ -55,6 +55,7 @@ scenarios:
 policies:
   computed_torque_pd: {overrides: {}}
   sliding_mode: {overrides: {}}
+  sliding_mode_boundary_layer: {overrides: {}}
   teleop_feedback_linearization: {overrides: {}}
   resolved_rate_self_motion: {overrides: {}}
   zero: {overrides: {}}
@@ -70,5 +71,5 @@ comparisons:
   thesis_chapter3:
     title: "Thesis Chapter 3: sliding mode vs computed-torque PD, nominal and mismatched"
     task: tracking_thesis
-    policies: [sliding_mode, computed_torque_pd]
+    policies: [sliding_mode, sliding_mode_boundary_layer, computed_torque_pd]
     scenarios: [nominal, mismatch]

@@ -338,3 +338,14 @@ def test_reproduce_chapter3_command(tmp_path, monkeypatch, capsys):
         cmd._chapter_module("chapter_missing")
     with pytest.raises(SystemExit):
         parser.parse_args(["chapter7", "--out", str(out)])
+
+
+def test_boundary_layer_variant_extends_sliding_mode():
+    from octarm_gym.baselines.registry import baseline_config
+
+    base, variant = baseline_config("sliding_mode"), baseline_config("sliding_mode_boundary_layer")
+    assert base["boundary_layer"] is None and variant["boundary_layer"] == "auto"
+    assert {k: v for k, v in variant.items() if k != "boundary_layer"} == {
+        k: v for k, v in base.items() if k != "boundary_layer"}
+    assert "sliding_mode_boundary_layer" in BASELINES
+    assert baseline_tasks("sliding_mode_boundary_layer") == ("tracking",)

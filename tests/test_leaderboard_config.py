@@ -11,8 +11,7 @@ from octarm_gym.config import load_yaml
 from octarm_gym.leaderboard.config import load_config, parse_config
 from octarm_gym.leaderboard.policies import PolicyEntry, PolicyRegistry
 
-BASELINE_NAMES = ("computed_torque_pd", "sliding_mode", "teleop_feedback_linearization",
-                  "resolved_rate_self_motion", "zero", "random")
+from octarm_gym.baselines import BASELINES as BASELINE_NAMES  # noqa: E402
 
 
 @pytest.fixture
@@ -121,4 +120,4 @@ def test_shipped_config_is_valid():
     assert load_yaml("leaderboard.yaml")["seeds"][: cfg.episodes] == list(cfg.episode_seeds)
     (thesis,) = cfg.comparisons
     assert thesis.task == "tracking_thesis" and thesis.scenarios == ("nominal", "mismatch")
-    assert set(thesis.policies) == {"sliding_mode", "computed_torque_pd"}
+    assert {"sliding_mode", "computed_torque_pd"} <= set(thesis.policies)
