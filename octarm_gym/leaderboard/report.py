@@ -13,11 +13,9 @@ import csv
 import io
 import json
 import math
-import os
 import platform
 import subprocess
 import sys
-import tempfile
 from collections.abc import Sequence
 from datetime import datetime
 from importlib import metadata as importlib_metadata
@@ -26,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from octarm_gym.files import atomic_write_bytes, atomic_write_text, to_jsonable
 from octarm_gym.leaderboard.metrics import (
     ERROR_SIGNAL_LABEL,
     KEY_METRICS,
@@ -42,36 +41,6 @@ VERSIONED = ("octarm-gym", "numpy", "scipy", "gymnasium", "stable-baselines3", "
 # fixed leading CSV columns; the metrics follow in METRICS order
 CSV_HEAD = ("task", "family", "scenario", "policy", "seed_index", "seed", "failed",
             "failure_reason", "steps", "seconds")
-
-
-# ---------------------------------------------------------------- atomic files
-
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
-def atomic_write_bytes(path: str | Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` via a temporary file in the same folder and os.replace."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; a normal file is wanted
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def atomic_write_text(path: str | Path, text: str) -> None:
-    atomic_write_bytes(path, text.encode("utf-8"))
 
 
 # ---------------------------------------------------------------- metadata
@@ -258,23 +227,6 @@ def markdown(plan: Plan, rows: Sequence[dict[str, Any]], meta: dict[str, Any]) -
     return "\n".join(lines)
 
 
-def _clean(obj: Any) -> Any:
-    """JSON-safe copy: numpy scalars to Python, non-finite floats to None."""
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _clean(obj.tolist())
-    if isinstance(obj, (np.bool_, bool)):
-        return bool(obj)
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if math.isfinite(obj) else None
-    return obj
-
-
 def to_json(rows: Sequence[dict[str, Any]], results: Sequence[EpisodeResult],
             meta: dict[str, Any]) -> str:
     episodes = [{**r.row(), **({"traceback": r.traceback} if r.traceback else {})}
@@ -284,7 +236,7 @@ def to_json(rows: Sequence[dict[str, Any]], results: Sequence[EpisodeResult],
                **{k: [float(f"{v:.6g}") for v in vals] for k, vals in r.curve.items()}}
               for r in results if r.curve]  # 6 significant digits: plots, not analysis
     doc = {"metadata": meta, "summary": list(rows), "episodes": episodes, "curves": curves}
-    return json.dumps(_clean(doc), indent=1, allow_nan=False) + "\n"
+    return json.dumps(to_jsonable(doc), indent=1, allow_nan=False) + "\n"
 
 
 def to_csv(results: Sequence[EpisodeResult]) -> str:
@@ -295,7 +247,7 @@ def to_csv(results: Sequence[EpisodeResult]) -> str:
     writer = csv.DictWriter(buf, fieldnames=cols, extrasaction="ignore", lineterminator="\n")
     writer.writeheader()
     for r in results:
-        row = _clean(r.row())
+        row = to_jsonable(r.row())
         writer.writerow({k: ("" if row.get(k) is None else row.get(k)) for k in cols})
     return buf.getvalue()
 

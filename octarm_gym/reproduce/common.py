@@ -8,16 +8,15 @@ half-written PNG or JSON behind.
 
 from __future__ import annotations
 
-import json
 import math
-import os
-import tempfile
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from octarm_gym.files import atomic_write, to_jsonable, write_json
 
 __all__ = [
     "Rollout", "rollout", "new_figure", "save_figure", "write_json", "atomic_write",
@@ -31,48 +30,7 @@ PLANAR_FORCE_UNITS = ("N", "N m^2", "N", "N m^2", "N", "N m^2")
 
 
 # ---------------------------------------------------------------------------- files
-def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
-    """Call ``write(tmp_path)`` on a temporary file beside ``path``, then move it into place."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    return path
-
-
-def to_jsonable(obj: Any) -> Any:
-    """Numpy scalars/arrays to Python, non-finite floats to None (strict JSON)."""
-    if isinstance(obj, Mapping):
-        return {str(k): to_jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [to_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return to_jsonable(obj.tolist())
-    if isinstance(obj, (np.bool_, bool)):
-        return bool(obj)
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        x = float(obj)
-        return x if math.isfinite(x) else None
-    if isinstance(obj, Path):
-        return str(obj)
-    return obj
-
-
-def write_json(path: str | Path, data: Any) -> Path:
-    """Write ``data`` as indented strict JSON, atomically."""
-    text = json.dumps(to_jsonable(data), indent=2, sort_keys=False, allow_nan=False) + "\n"
-    return atomic_write(path, lambda tmp: tmp.write_text(text))
+# atomic writes and strict JSON live in octarm_gym.files (shared with the leaderboard)
 
 
 # ---------------------------------------------------------------------------- figures
