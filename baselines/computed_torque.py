@@ -19,6 +19,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+
 from octarm_gym.baselines.base import TrackingPolicy, gain_vector
 
 __all__ = ["ComputedTorquePD"]

@@ -12,6 +12,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+
 from octarm_gym.baselines.base import BaselinePolicy
 
 __all__ = ["ZeroPolicy", "RandomPolicy"]

@@ -15,7 +15,6 @@ import importlib
 from typing import Any
 
 from octarm_gym.baselines.base import TASKS
-
 from octarm_gym.config import load_yaml
 
 __all__ = ["REGISTRY", "BASELINES", "make_baseline", "baseline_tasks", "baseline_config",

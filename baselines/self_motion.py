@@ -59,8 +59,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from octarm_gym.baselines.base import BaselinePolicy, gain_vector
 
+from octarm_gym.baselines.base import BaselinePolicy, gain_vector
 from octarm_gym.model.planar_kinematics import planar_jacobian, planar_tip
 from octarm_gym.model.spatial_kinematics import spatial_jacobian, spatial_tip
 

@@ -61,6 +61,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
 from octarm_gym.baselines.base import TrackingPolicy, gain_vector
 
 FORMS = ("proof", "printed")

@@ -52,8 +52,8 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 import numpy as np
-from octarm_gym.baselines.base import BaselinePolicy
 
+from octarm_gym.baselines.base import BaselinePolicy
 from octarm_gym.model.dynamics import PlanarPCC
 from octarm_gym.model.master_arm import MasterArm, master_feedback_linearizing_torque
 from octarm_gym.model.planar_kinematics import planar_points

@@ -14,6 +14,7 @@ import numpy as np
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
+
 from octarm_gym.envs.core import TaskCore, row_info
 
 RENDER_FPS = 30

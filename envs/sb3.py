@@ -14,11 +14,12 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium.utils import seeding
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
+
 from octarm_gym.envs.core import TaskCore, row_info
 from octarm_gym.envs.self_motion import SelfMotionCore
 from octarm_gym.envs.teleop import TeleopCore
 from octarm_gym.envs.tracking import TrackingCore
-from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
 CORES: dict[str, type[TaskCore]] = {
     TrackingCore.env_id: TrackingCore,

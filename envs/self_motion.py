@@ -21,10 +21,10 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+
 from octarm_gym.envs import config as C
 from octarm_gym.envs.base import OctArmEnv, OctArmVectorEnv
 from octarm_gym.envs.core import SPATIAL_NAMES, Channel, TaskCore, dof_names
-
 from octarm_gym.model.planar_kinematics import planar_backbone, planar_points, planar_tip
 from octarm_gym.model.spatial_kinematics import spatial_backbone, spatial_jacobian, spatial_tip
 

@@ -19,12 +19,12 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from scipy.linalg import expm
+
 from octarm_gym.envs import config as C
 from octarm_gym.envs.base import OctArmEnv, OctArmVectorEnv
 from octarm_gym.envs.core import Channel, TaskCore
 from octarm_gym.envs.trajectories import OPERATOR_TRAJECTORIES, make_operator_trajectory
-from scipy.linalg import expm
-
 from octarm_gym.model.master_arm import MasterArm, master_feedback_linearizing_torque
 from octarm_gym.model.planar_kinematics import planar_backbone, planar_points
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+
 from octarm_gym.envs import config as C
 from octarm_gym.envs.base import OctArmEnv, OctArmVectorEnv
 from octarm_gym.envs.core import Channel, TaskCore
 from octarm_gym.envs.trajectories import CONFIG_TRAJECTORIES, make_config_trajectory
-
 from octarm_gym.model.planar_kinematics import planar_backbone
 
 

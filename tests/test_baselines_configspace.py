@@ -16,10 +16,10 @@ from types import SimpleNamespace
 import gymnasium as gym
 import numpy as np
 import pytest
+
 from octarm_gym.baselines import BASELINES, baseline_tasks, make_baseline  # registers the envs
 from octarm_gym.baselines.base import BaselinePolicy
 from octarm_gym.envs.trajectories import thesis_sim
-
 from octarm_gym.model.dynamics import PlanarPCC
 from octarm_gym.model.params import default_params
 from octarm_gym.reproduce.common import rollout

@@ -6,6 +6,8 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+
+import octarm_gym  # noqa: F401  (registers the env ids)
 from octarm_gym.baselines import make_baseline
 from octarm_gym.baselines.self_motion import (
     CASE_COLUMN,
@@ -15,8 +17,6 @@ from octarm_gym.baselines.self_motion import (
     spatial_free_columns,
     spatial_self_motion_velocity,
 )
-
-import octarm_gym  # noqa: F401  (registers the env ids)
 from octarm_gym.model.planar_kinematics import planar_jacobian, planar_tip
 from octarm_gym.model.spatial_kinematics import spatial_jacobian, spatial_tip
 

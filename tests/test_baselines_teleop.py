@@ -6,6 +6,9 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
+
+import octarm_gym  # noqa: F401  (registers the env ids)
 from octarm_gym.baselines import make_baseline
 from octarm_gym.baselines.teleop import (
     LimitAvoidance,
@@ -20,9 +23,6 @@ from octarm_gym.baselines.teleop import (
     slave_control,
     subtask,
 )
-from scipy.integrate import solve_ivp
-
-import octarm_gym  # noqa: F401  (registers the env ids)
 from octarm_gym.model.dynamics import PlanarPCC
 from octarm_gym.model.master_arm import MasterArm
 from octarm_gym.model.planar_kinematics import planar_jacobian, planar_jacobian_dot

@@ -6,9 +6,9 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
-from octarm_gym.envs.sb3 import make_sb3_vec_env
 
 import octarm_gym  # noqa: F401
+from octarm_gym.envs.sb3 import make_sb3_vec_env
 
 REALISTIC = {"mismatch": True, "noise_snr_db": 40.0, "obs_delay_steps": 1}
 CASES = [
