@@ -54,6 +54,7 @@ from typing import Any
 import numpy as np
 
 from octarm_gym.baselines.base import BaselinePolicy
+from octarm_gym.config import check_positive
 from octarm_gym.model.dynamics import PlanarPCC
 from octarm_gym.model.master_arm import MasterArm, master_feedback_linearizing_torque
 from octarm_gym.model.planar_kinematics import planar_points
@@ -86,14 +87,8 @@ class TeleopGains:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            v = getattr(self, f.name)
-            try:
-                v = float(v)
-            except (TypeError, ValueError):
-                raise ValueError(f"teleop gain {f.name!r} must be a number, got {v!r}") from None
-            if not (np.isfinite(v) and v > 0):
-                raise ValueError(f"teleop gain {f.name!r} must be a positive number, got {v}")
-            object.__setattr__(self, f.name, v)
+            object.__setattr__(self, f.name,
+                               check_positive(f"teleop gain {f.name!r}", getattr(self, f.name)))
 
     def as_dict(self) -> dict[str, float]:
         return asdict(self)

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from octarm_gym.config import load_yaml
+from octarm_gym.config import check_positive, load_yaml
 from octarm_gym.model.params import SECTION_FIELDS, PlanarParams, default_params
 
 TASK_FILES = {"tracking": "tasks/tracking.yaml", "self_motion": "tasks/self_motion.yaml",
@@ -74,16 +74,6 @@ def check_choice(name: str, value: Any, allowed: tuple[Any, ...] | list[Any]) ->
     if value not in allowed:
         raise ValueError(f"{name} must be one of {list(allowed)}, got {value!r}")
     return value
-
-
-def check_positive(name: str, value: Any) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a positive number, got {value!r}") from None
-    if not (np.isfinite(v) and v > 0):
-        raise ValueError(f"{name} must be a positive number, got {value!r}")
-    return v
 
 
 def check_control_hz(value: Any, physics_dt: float) -> tuple[int, int]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from importlib.resources import files
 from pathlib import Path
 from typing import Any
@@ -36,3 +37,22 @@ def check_keys(data: dict[str, Any], allowed: set[str] | list[str], where: str) 
         raise ValueError(
             f"{where}: unknown key(s) {unknown}; allowed keys are {sorted(allowed)}"
         )
+
+
+def check_exact_keys(data: dict[str, Any], keys: set[str] | list[str], where: str) -> None:
+    """Raise a ValueError naming unknown keys (and the allowed ones) or missing keys."""
+    check_keys(data, keys, where)
+    missing = sorted(set(keys) - set(data))
+    if missing:
+        raise ValueError(f"{where}: missing key(s) {missing}")
+
+
+def check_positive(name: str, value: Any) -> float:
+    """``value`` as a finite float > 0, else a ValueError naming ``name``."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a positive number, got {value!r}") from None
+    if not (math.isfinite(v) and v > 0):
+        raise ValueError(f"{name} must be a positive number, got {value!r}")
+    return v

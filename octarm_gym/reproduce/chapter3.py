@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from octarm_gym.config import check_keys, load_yaml
+from octarm_gym.config import check_exact_keys, check_keys, load_yaml
 from octarm_gym.reproduce.common import (
     PLANAR_DOF_LABELS,
     PLANAR_ERROR_UNITS,
@@ -75,10 +75,7 @@ __all__ = ["run", "load_study", "run_case", "make_env"]
 def load_study(path: str | Path = CONFIG) -> dict[str, Any]:
     """The study config (validated): scenarios, controllers, loop rate, mismatch."""
     cfg = load_yaml(path)
-    check_keys(cfg, TOP_KEYS, str(path))
-    missing = sorted(TOP_KEYS - set(cfg))
-    if missing:
-        raise ValueError(f"{path}: missing key(s) {missing}")
+    check_exact_keys(cfg, TOP_KEYS, str(path))
     for name, sc in cfg["scenarios"].items():
         check_keys(sc, SCENARIO_KEYS, f"{path}: scenarios.{name}")
     for name, c in cfg["controllers"].items():

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from octarm_gym.config import check_keys, load_yaml
+from octarm_gym.config import check_exact_keys, check_keys, load_yaml
 from octarm_gym.reproduce.common import Rollout, new_figure, rollout, save_figure
 
 log = logging.getLogger(__name__)
@@ -52,10 +52,7 @@ __all__ = ["run", "load_study", "make_env", "solve_initial_configuration", "run_
 def load_study(path: str | Path = CONFIG) -> dict[str, Any]:
     """The study config (validated)."""
     cfg = load_yaml(path)
-    check_keys(cfg, TOP_KEYS, str(path))
-    missing = sorted(TOP_KEYS - set(cfg))
-    if missing:
-        raise ValueError(f"{path}: missing key(s) {missing}")
+    check_exact_keys(cfg, TOP_KEYS, str(path))
     if int(cfg["snapshots"]) != 6:
         raise ValueError(f"{path}: snapshots must be 6 (the thesis's 2 x 3 time lapse), "
                          f"got {cfg['snapshots']!r}")

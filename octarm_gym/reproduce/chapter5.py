@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from octarm_gym.config import check_keys, load_yaml
+from octarm_gym.config import check_exact_keys, check_keys, load_yaml
 from octarm_gym.reproduce.common import (
     PLANAR_FORCE_UNITS,
     Rollout,
@@ -55,10 +55,7 @@ __all__ = ["run", "load_study", "make_env", "run_case", "decay_fits"]
 def load_study(path: str | Path = CONFIG) -> dict[str, Any]:
     """The study config (validated)."""
     cfg = load_yaml(path)
-    check_keys(cfg, TOP_KEYS, str(path))
-    missing = sorted(TOP_KEYS - set(cfg))
-    if missing:
-        raise ValueError(f"{path}: missing key(s) {missing}")
+    check_exact_keys(cfg, TOP_KEYS, str(path))
     for name, r in cfg["runs"].items():
         check_keys(r, RUN_KEYS, f"{path}: runs.{name}")
     for key in ("figure_run", "reference_run"):
