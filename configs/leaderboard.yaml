@@ -39,6 +39,10 @@ tasks:
     env_id: OctArm/Teleop-v0
     kwargs: {control_hz: 1000}
     rank_by: rms_e2
+  teleop_random:                 # a seeded random smooth operator trajectory: the seeds count
+    env_id: OctArm/Teleop-v0
+    kwargs: {control_hz: 1000, trajectory: random}
+    rank_by: rms_e2
 
 # name -> env kwargs merged over the task's kwargs
 scenarios:
