@@ -39,18 +39,24 @@ def _time(fn, n: int) -> float:
     return (time.perf_counter() - t0) / n
 
 
+def _single_env_stepper(env):
+    """Reset ``env`` (seed 0) and return a zero-action step that resets at episode ends."""
+    env.reset(seed=0)
+    action = np.zeros(env.action_space.shape, dtype=np.float32)
+
+    def step():
+        _, _, term, trunc, _ = env.step(action)
+        if term or trunc:
+            env.reset()
+    return step
+
+
 def bench_case(env_id: str, kwargs: dict, batch: int, n_steps: int, repeat: int
                ) -> tuple[float, float | None]:
     """``(seconds per env step, seconds per raw physics call or None)`` for one batch size."""
     if batch == 1:
         env = gym.make(env_id, **kwargs)
-        env.reset(seed=0)
-        action = np.zeros(env.action_space.shape, dtype=np.float32)
-
-        def step():
-            _, _, term, trunc, _ = env.step(action)
-            if term or trunc:
-                env.reset()
+        step = _single_env_stepper(env)
     else:
         env = gym.make_vec(env_id, num_envs=batch, vectorization_mode="vector_entry_point",
                            **kwargs)
@@ -82,14 +88,7 @@ def bench_case(env_id: str, kwargs: dict, batch: int, n_steps: int, repeat: int
 
 
 def bench_unwrapped(env_id: str, kwargs: dict, n_steps: int, repeat: int) -> float:
-    env = gym.make(env_id, **kwargs).unwrapped
-    env.reset(seed=0)
-    action = np.zeros(env.action_space.shape, dtype=np.float32)
-
-    def step():
-        _, _, term, trunc, _ = env.step(action)
-        if term or trunc:
-            env.reset()
+    step = _single_env_stepper(gym.make(env_id, **kwargs).unwrapped)
     step()
     return min(_time(step, n_steps) for _ in range(repeat))
 

@@ -12,12 +12,6 @@ def _checked(x: np.ndarray | list, n: int, name: str) -> np.ndarray:
     return arr
 
 
-def as_batch(x: np.ndarray | list, n: int, name: str) -> tuple[np.ndarray, tuple[int, ...]]:
-    """Return ``x`` as a C-contiguous float64 ``(B, n)`` array and its leading shape."""
-    arr = _checked(x, n, name)
-    return np.ascontiguousarray(arr.reshape(-1, n)), arr.shape[:-1]
-
-
 def broadcast_batch(*arrays: tuple[np.ndarray | list, int, str]
                     ) -> tuple[list[np.ndarray], tuple[int, ...]]:
     """Broadcast several ``(..., n_i)`` arrays to one leading shape; return ``(B, n_i)`` arrays.
