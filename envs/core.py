@@ -25,7 +25,7 @@ import numpy as np
 from gymnasium import spaces
 
 from octarm_gym.envs import config as C
-from octarm_gym.envs.actuation import PneumaticActuation, PneumaticParams
+from octarm_gym.model.actuation import PneumaticActuation, PneumaticParams
 from octarm_gym.model.dynamics import STATUS_REASONS, PlanarPCC
 from octarm_gym.model.params import PlanarParams
 

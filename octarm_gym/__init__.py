@@ -3,6 +3,12 @@
 The physics follows A. Kapadia, "Modeling, Control, and Motion Analysis of a Class of
 Extensible Continuum Manipulators", PhD thesis, Clemson University, 2013 (the thesis).
 Equation numbers in docstrings, e.g. ``thesis (3.9)``, refer to it.
+
+Layers (``tests/test_layers.py`` enforces them; arrows only downward):
+``octarm_gym.model`` <- ``octarm_gym.envs`` <- ``octarm_gym.baselines`` <- ``octarm_gym.agents``,
+``octarm_gym.hardware`` <- ``octarm_gym.apps`` (CLI, leaderboard, reproduce). ``config`` and
+``files`` are shared utilities at the bottom. ``import octarm_gym`` registers the envs with
+Gymnasium when Gymnasium is installed; the model layer works without it.
 """
 
 from importlib.metadata import PackageNotFoundError, version

@@ -14,7 +14,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from octarm_gym.leaderboard.policies import PolicyEntry, PolicyRegistry
+from octarm_gym.apps.leaderboard.policies import PolicyEntry, PolicyRegistry
 
 N = 6
 LIMIT = 3.0  # |q| beyond this: "left limits"

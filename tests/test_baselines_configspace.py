@@ -22,7 +22,7 @@ from octarm_gym.baselines.base import BaselinePolicy
 from octarm_gym.envs.trajectories import thesis_sim
 from octarm_gym.model.dynamics import PlanarPCC
 from octarm_gym.model.params import default_params
-from octarm_gym.reproduce.common import rollout
+from octarm_gym.apps.reproduce.common import rollout
 
 ENV_ID = "OctArm/ConfigTracking-v0"
 MISMATCH = {"mass": 1.2, "ke": 1.2, "kb": 1.2}  # the plant of the robustness comparison
@@ -308,8 +308,8 @@ controllers:
 
 
 def test_reproduce_chapter3_command(tmp_path, monkeypatch, capsys):
-    from octarm_gym.commands import reproduce as cmd
-    from octarm_gym.reproduce import chapter3
+    from octarm_gym.apps.commands import reproduce as cmd
+    from octarm_gym.apps.reproduce import chapter3
 
     study = tmp_path / "study.yaml"
     study.write_text(TINY_STUDY)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import octarm_gym  # noqa: F401
-from octarm_gym.envs.sb3 import make_sb3_vec_env
+from octarm_gym.agents.vec_env import make_sb3_vec_env
 
 REALISTIC = {"mismatch": True, "noise_snr_db": 40.0, "obs_delay_steps": 1}
 CASES = [

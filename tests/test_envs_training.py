@@ -10,7 +10,7 @@ import torch
 from stable_baselines3 import PPO
 
 import octarm_gym  # noqa: F401
-from octarm_gym.envs.sb3 import make_sb3_vec_env
+from octarm_gym.agents.vec_env import make_sb3_vec_env
 
 torch.set_num_threads(1)
 CASES = [("OctArm/ConfigTracking-v0", {"trajectory": "sines"}),

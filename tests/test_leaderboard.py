@@ -14,10 +14,10 @@ from leaderboard_fakes import fake_config, fake_registry
 from rich.console import Console
 
 from octarm_gym import cli
-from octarm_gym.commands import leaderboard as command
-from octarm_gym.leaderboard import report
-from octarm_gym.leaderboard.config import parse_config
-from octarm_gym.leaderboard.runner import build_plan, run_episodes
+from octarm_gym.apps.commands import leaderboard as command
+from octarm_gym.apps.leaderboard import report
+from octarm_gym.apps.leaderboard.config import parse_config
+from octarm_gym.apps.leaderboard.runner import build_plan, run_episodes
 
 
 def plan_for(registry=None, **select):
@@ -233,7 +233,7 @@ def test_output_dir_choice(tmp_path):
     ("--scenarios", "windy", "valid scenarios are ['nominal', 'mismatch', 'noise', 'pneumatic']"),
 ])
 def test_cli_unknown_names_fail_at_once(tmp_path, monkeypatch, capsys, option, name, valid):
-    from octarm_gym.leaderboard import policies, runner
+    from octarm_gym.apps.leaderboard import policies, runner
 
     monkeypatch.setattr(policies, "default_registry", lambda: fake_registry())
     monkeypatch.setattr(runner, "build_plan", lambda *a: pytest.fail("work started"))

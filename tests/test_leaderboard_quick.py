@@ -11,7 +11,7 @@ import pytest
 
 from octarm_gym import cli
 from octarm_gym.config import load_yaml
-from octarm_gym.leaderboard.runner import ensure_envs_registered
+from octarm_gym.apps.leaderboard.runner import ensure_envs_registered
 
 ENV_IDS = ("OctArm/ConfigTracking-v0", "OctArm/SelfMotion-v0", "OctArm/Teleop-v0")
 
@@ -69,9 +69,9 @@ def test_quick_leaderboard_end_to_end(tmp_path, capsys):
 
 
 def test_real_episodes_identical_for_1_and_2_workers():
-    from octarm_gym.leaderboard.config import load_config
-    from octarm_gym.leaderboard.policies import default_registry
-    from octarm_gym.leaderboard.runner import build_plan, run_episodes
+    from octarm_gym.apps.leaderboard.config import load_config
+    from octarm_gym.apps.leaderboard.policies import default_registry
+    from octarm_gym.apps.leaderboard.runner import build_plan, run_episodes
 
     registry = default_registry()
     cfg = load_config(None, registry).select(

@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from octarm_gym.reproduce import chapter4, chapter5
-from octarm_gym.reproduce.common import write_json
+from octarm_gym.apps.reproduce import chapter4, chapter5
+from octarm_gym.apps.reproduce.common import write_json
 
 
 def test_chapter4_quick(tmp_path) -> None:

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from octarm_gym.config import check_exact_keys, check_keys, load_yaml
-from octarm_gym.reproduce.common import Rollout, new_figure, rollout, save_figure
+from octarm_gym.apps.reproduce.common import Rollout, new_figure, rollout, save_figure
 
 log = logging.getLogger(__name__)
 

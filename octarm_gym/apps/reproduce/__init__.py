@@ -4,11 +4,11 @@ One module per chapter, each with ``run(out_dir: Path, quick: bool = False) -> d
 writes its PNG figures into ``out_dir`` and returns the figures' numbers (JSON-ready), which
 ``octarm reproduce`` merges into ``summary.json``.
 
-- :mod:`~octarm_gym.reproduce.chapter3`: PD vs sliding-mode configuration tracking,
+- :mod:`~octarm_gym.apps.reproduce.chapter3`: PD vs sliding-mode configuration tracking,
   Figures 3.1-3.4 on trajectory (3.24), and the experiment trajectory (3.25) in simulation.
-- :mod:`~octarm_gym.reproduce.chapter4`: self-motion (Figures 4.4-4.7).
-- :mod:`~octarm_gym.reproduce.chapter5`: teleoperation (Figures 5.1-5.4).
-- :mod:`~octarm_gym.reproduce.common`: shared plotting, rollouts and atomic file writes.
+- :mod:`~octarm_gym.apps.reproduce.chapter4`: self-motion (Figures 4.4-4.7).
+- :mod:`~octarm_gym.apps.reproduce.chapter5`: teleoperation (Figures 5.1-5.4).
+- :mod:`~octarm_gym.apps.reproduce.common`: shared plotting, rollouts and atomic file writes.
 """
 
 CHAPTERS = ("chapter3", "chapter4", "chapter5")

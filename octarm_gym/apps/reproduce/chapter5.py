@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from octarm_gym.config import check_exact_keys, check_keys, load_yaml
-from octarm_gym.reproduce.common import (
+from octarm_gym.apps.reproduce.common import (
     PLANAR_FORCE_UNITS,
     Rollout,
     new_figure,
@@ -82,7 +82,7 @@ def run_case(cfg: dict[str, Any], spec: dict[str, Any], seconds: float
              ) -> tuple[Rollout, dict[str, Any]]:
     """One closed-loop episode and its numbers."""
     from octarm_gym.baselines import make_baseline
-    from octarm_gym.leaderboard.metrics import episode_metrics
+    from octarm_gym.apps.leaderboard.metrics import episode_metrics
 
     env = make_env(cfg, spec, seconds)
     try:

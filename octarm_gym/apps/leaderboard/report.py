@@ -1,7 +1,7 @@
 """Rank the results and write them: terminal tables, ``leaderboard.{md,json,csv}``, plots.
 
 Ranking, per task and scenario: by failure rate (lower first), then the task's ``rank_by``
-metric (its direction from :data:`~octarm_gym.leaderboard.metrics.METRICS`), then the order
+metric (its direction from :data:`~octarm_gym.apps.leaderboard.metrics.METRICS`), then the order
 of the policies in the config. ``leaderboard.md`` follows the shape of rl-baselines3-zoo's
 ``benchmark.md``: one row per policy and scenario. Every file is written atomically
 (a temporary file in the same folder, then ``os.replace``).
@@ -25,14 +25,14 @@ from typing import Any
 import numpy as np
 
 from octarm_gym.files import atomic_write_bytes, atomic_write_text, to_jsonable
-from octarm_gym.leaderboard.metrics import (
+from octarm_gym.apps.leaderboard.metrics import (
     ERROR_SIGNAL_LABEL,
     KEY_METRICS,
     METRICS,
     metric_names,
     summarize,
 )
-from octarm_gym.leaderboard.runner import EpisodeResult, Plan
+from octarm_gym.apps.leaderboard.runner import EpisodeResult, Plan
 
 OUTPUT_FILES = ("leaderboard.md", "leaderboard.json", "leaderboard.csv")
 PLOTS_DIR = "plots"

@@ -1,6 +1,6 @@
 """``octarm reproduce {chapter3, chapter4, chapter5, all} --out DIR [--quick]``.
 
-Re-runs the thesis's simulation studies (``octarm_gym.reproduce.chapterN.run``), writes their
+Re-runs the thesis's simulation studies (``octarm_gym.apps.reproduce.chapterN.run``), writes their
 PNG figures into ``DIR`` and merges their numbers into ``DIR/summary.json`` (one key per
 chapter; chapters already in an existing summary and not re-run are kept).
 """
@@ -34,7 +34,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _chapter_module(chapter: str) -> Any:
-    name = f"octarm_gym.reproduce.{chapter}"
+    name = f"octarm_gym.apps.reproduce.{chapter}"
     try:
         return importlib.import_module(name)
     except ModuleNotFoundError as exc:
@@ -45,8 +45,8 @@ def _chapter_module(chapter: str) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
-    from octarm_gym.reproduce import CHAPTERS
-    from octarm_gym.reproduce.common import write_json
+    from octarm_gym.apps.reproduce import CHAPTERS
+    from octarm_gym.apps.reproduce.common import write_json
 
     chapters = list(CHAPTERS) if args.chapter == "all" else [args.chapter]
     modules = {ch: _chapter_module(ch) for ch in chapters}  # fail before any work

@@ -68,15 +68,15 @@ def run(args: argparse.Namespace, registry: Any = None, console: Any = None) -> 
     """Run the leaderboard; ``registry`` (default: the baselines) and ``console`` for tests."""
     from rich.console import Console
 
-    from octarm_gym.leaderboard.config import load_config
-    from octarm_gym.leaderboard.policies import default_registry
-    from octarm_gym.leaderboard.report import (
+    from octarm_gym.apps.leaderboard.config import load_config
+    from octarm_gym.apps.leaderboard.policies import default_registry
+    from octarm_gym.apps.leaderboard.report import (
         collect_metadata,
         print_tables,
         summarize_results,
         write_outputs,
     )
-    from octarm_gym.leaderboard.runner import build_plan, default_workers, run_episodes
+    from octarm_gym.apps.leaderboard.runner import build_plan, default_workers, run_episodes
 
     if console is None:
         console = Console()

@@ -1,4 +1,4 @@
-"""The ``octarm`` command line: one subcommand per module in ``octarm_gym.commands``.
+"""The ``octarm`` command line: one subcommand per module in ``octarm_gym.apps.commands``.
 
 Each command module defines ``NAME``, ``HELP``, ``add_arguments(parser)`` and ``run(args) -> int``;
 modules are imported only when their subcommand runs, so ``octarm --help`` stays fast.
@@ -15,10 +15,10 @@ from octarm_gym import __version__
 
 # subcommand name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
-    "demo": ("octarm_gym.commands.demo", "simulate the default arm and print its tip trajectory"),
-    "leaderboard": ("octarm_gym.commands.leaderboard",
+    "demo": ("octarm_gym.apps.commands.demo", "simulate the default arm and print its tip trajectory"),
+    "leaderboard": ("octarm_gym.apps.commands.leaderboard",
                     "evaluate the baseline policies on the simulated tasks and rank them"),
-    "reproduce": ("octarm_gym.commands.reproduce",
+    "reproduce": ("octarm_gym.apps.commands.reproduce",
                   "re-run the thesis simulation studies and write their figures"),
 }
 

@@ -28,9 +28,9 @@ from typing import Any
 
 import numpy as np
 
-from octarm_gym.leaderboard.config import LeaderboardConfig
-from octarm_gym.leaderboard.metrics import TASKS, episode_metrics, error_signal, metric_names
-from octarm_gym.leaderboard.policies import PolicyEntry, PolicyRegistry
+from octarm_gym.apps.leaderboard.config import LeaderboardConfig
+from octarm_gym.apps.leaderboard.metrics import TASKS, episode_metrics, error_signal, metric_names
+from octarm_gym.apps.leaderboard.policies import PolicyEntry, PolicyRegistry
 
 log = logging.getLogger(__name__)
 

@@ -1,0 +1,1 @@
+"""Agent training configs (rl-zoo3 hyperparameter format), one per (algorithm, task)."""

@@ -1,0 +1,1 @@
+"""Subcommands of the ``octarm`` CLI (see ``octarm_gym.apps.cli``)."""

@@ -1,1 +1,0 @@
-"""Subcommands of the ``octarm`` CLI (see ``octarm_gym.cli``)."""
