@@ -13,7 +13,7 @@ import yaml
 from leaderboard_fakes import fake_config, fake_registry
 from rich.console import Console
 
-from octarm_gym import cli
+from octarm_gym.apps import cli
 from octarm_gym.apps.commands import leaderboard as command
 from octarm_gym.apps.leaderboard import report
 from octarm_gym.apps.leaderboard.config import parse_config

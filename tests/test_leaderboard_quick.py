@@ -9,7 +9,7 @@ import json
 import gymnasium as gym
 import pytest
 
-from octarm_gym import cli
+from octarm_gym.apps import cli
 from octarm_gym.config import load_yaml
 from octarm_gym.apps.leaderboard.runner import ensure_envs_registered
 
