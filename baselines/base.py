@@ -23,9 +23,10 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from octarm_gym.envs.config import TASKS
+
 logger = logging.getLogger(__name__)
 
-TASKS = ("tracking", "self_motion", "teleop")
 # the observation of OctArm/ConfigTracking-v0 (docs/INTERFACES.md), in layout order
 TRACKING_OBS = ("q", "qd", "q_d", "qd_d", "qdd_d")
 

@@ -62,6 +62,7 @@ import numpy as np
 
 from octarm_gym.baselines.base import BaselinePolicy, gain_vector
 from octarm_gym.model.planar_kinematics import planar_jacobian, planar_tip
+from octarm_gym.model.redundancy import right_pseudo_inverse
 from octarm_gym.model.spatial_kinematics import spatial_jacobian, spatial_tip
 
 SPATIAL_MODES = ("cc", "cl", "co", "general")
@@ -77,7 +78,7 @@ _FD_STEP = 1e-6  # configuration step of the directional central difference for 
 
 __all__ = [
     "SPATIAL_MODES", "PLANAR_CASES", "CASE_COLUMN", "spatial_free_columns",
-    "planar_free_columns", "right_pinv", "resolved_rate", "spatial_self_motion_velocity",
+    "planar_free_columns", "resolved_rate", "spatial_self_motion_velocity",
     "general_null_space", "planar_self_motion_velocity", "ResolvedRateSelfMotion",
 ]
 
@@ -109,20 +110,10 @@ def planar_free_columns(case: str, n_dof: int) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------- (4.5)-(4.9)
-def right_pinv(J: np.ndarray) -> np.ndarray:
-    """Moore-Penrose ``J^+ = J^T (J J^T)^-1`` of a full-row-rank ``J (m, n)`` (Appendix A)."""
-    A = J @ J.T
-    try:
-        return J.T @ np.linalg.inv(A)
-    except np.linalg.LinAlgError:
-        raise ValueError("the Jacobian lost rank (a singular configuration, e.g. a straight "
-                         "arm): J^+ = J^T (J J^T)^-1 is undefined") from None
-
-
 def resolved_rate(J: np.ndarray, xdot: np.ndarray, epsilon: np.ndarray
                   ) -> tuple[np.ndarray, np.ndarray]:
     """``(psidot_P, psidot_N) = (J^+ xdot, (I - J^+ J) epsilon)`` of (4.6)-(4.8)."""
-    Jp = right_pinv(J)
+    Jp = right_pseudo_inverse(J)[0]
     return Jp @ xdot, epsilon - Jp @ (J @ epsilon)
 
 
@@ -181,7 +172,7 @@ def spatial_self_motion_velocity(q: np.ndarray, tip_target: np.ndarray, mode: st
     J = spatial_jacobian(q, base=base)
     eps = np.asarray(epsilon, dtype=float)
     if mode == "general":
-        qd_p = right_pinv(J) @ xdot  # (4.5) with the full Jacobian
+        qd_p = right_pseudo_inverse(J)[0] @ xdot  # (4.5) with the full Jacobian
         qd_n = general_null_space(J, eps, weights)  # (4.20)
     else:
         JF = J[np.ix_(rows, cols)]
@@ -194,7 +185,7 @@ def spatial_self_motion_velocity(q: np.ndarray, tip_target: np.ndarray, mode: st
             q_next = q + qd * dt
             r = (spatial_tip(q_next, base=base) - target)[rows]
             Jn = spatial_jacobian(q_next, base=base)[np.ix_(rows, cols)]
-            qd = qd - _expand(right_pinv(Jn) @ r, cols, 6) / dt
+            qd = qd - _expand(right_pseudo_inverse(Jn)[0] @ r, cols, 6) / dt
     return qd
 
 

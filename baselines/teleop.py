@@ -38,33 +38,47 @@ observation alone (``q``, ``qd`` of the slave and the master tip ``x_master``,
   analytic (``dJ2/dq_i`` is :func:`planar_jacobian_dot` along the unit vector ``e_i``);
   ``gdot = (dg/dq2) qd2`` is a central difference of the analytic ``g`` along ``qd2`` with a
   fixed configuration step of ``1e-6`` (truncation ~1e-12, round-off ~1e-10 relative).
-  ``d/dt(J2^+)`` is analytic from ``J2`` and ``J2dot``:
-  ``J^+ = J^T A^-1``, ``A = J J^T``, ``d/dt J^+ = Jdot^T A^-1 - J^T A^-1 (Jdot J^T + J Jdot^T) A^-1``.
+  ``J2^+``, its analytic rate ``d/dt(J2^+)``, ``beta`` and its gradient are the model's
+  (:mod:`octarm_gym.model.redundancy`, re-exported here).
 
 Interaction forces ``F2`` (slave) and ``F1`` (master) are inputs, zero unless supplied.
-Gains default to (5.35) (``configs/baselines/teleop_feedback_linearization.yaml``).
+Gains default to (5.35); the one source of every default is the YAML:
+``configs/baselines/teleop_feedback_linearization.yaml`` (slave, sub-task, null-space gains and
+the policy's options) and the task's ``master_gains`` (``configs/tasks/teleop.yaml``) for
+``k1, k2``.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import functools
+from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, fields
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 
 from octarm_gym.baselines.base import BaselinePolicy
+from octarm_gym.baselines.registry import baseline_config
 from octarm_gym.config import check_positive
+from octarm_gym.envs.config import load_task_config
 from octarm_gym.model.dynamics import PlanarPCC
 from octarm_gym.model.master_arm import MasterArm, master_feedback_linearizing_torque
 from octarm_gym.model.planar_kinematics import planar_points
+from octarm_gym.model.redundancy import (
+    manipulability,
+    manipulability_gradient,
+    pseudo_inverse_dot,
+    right_pseudo_inverse,
+)
 
 NULL_SPACE_SIGNS = ("corrected", "printed")
 _GD_STEP = 1e-6  # configuration step of the directional central difference for gdot
 TELEOP_OBS_KEYS = ("q", "qd", "x_master", "xd_master", "xdd_master")
+BASELINE_NAME = "teleop_feedback_linearization"
 
 __all__ = [
-    "TeleopGains", "MasterController", "master_feedback_linearizing_torque",
+    "TeleopGains", "policy_defaults", "MasterController", "master_feedback_linearizing_torque",
     "right_pseudo_inverse", "pseudo_inverse_dot", "manipulability", "SubTask", "subtask",
     "LimitAvoidance",
     "null_space_terms", "SlaveControl", "slave_control", "null_space_error_rate",
@@ -73,22 +87,39 @@ __all__ = [
 
 
 # ---------------------------------------------------------------------------- gains
+@functools.cache
+def policy_defaults() -> Mapping[str, Any]:
+    """The policy's defaults, read once: ``configs/baselines/teleop_feedback_linearization.yaml``
+    with its ``k1, k2: null`` replaced by the task's ``master_gains`` (``configs/tasks/teleop.yaml``)."""
+    cfg = dict(baseline_config(BASELINE_NAME))
+    master = load_task_config("teleop")["master_gains"]
+    for name in ("k1", "k2"):
+        if cfg.get(name) is None:
+            cfg[name] = master[name]
+    return MappingProxyType(cfg)
+
+
 @dataclass(frozen=True)
 class TeleopGains:
-    """Gains of (5.35): master ``k1, k2``; slave ``k3, k4``; sub-task ``k_y, k_s``; ``k_n``."""
+    """Gains of (5.35): master ``k1, k2``; slave ``k3, k4``; sub-task ``k_y, k_s``; ``k_n``.
 
-    k1: float = 3.0
-    k2: float = 10.0
-    k3: float = 10.0
-    k4: float = 15.0
-    k_y: float = 1.0
-    k_s: float = 1.0
-    k_n: float = 100.0
+    A gain left ``None`` takes its value from the YAML (:func:`policy_defaults`), so
+    ``TeleopGains()`` is (5.35) as configured."""
+
+    k1: float | None = None
+    k2: float | None = None
+    k3: float | None = None
+    k4: float | None = None
+    k_y: float | None = None
+    k_s: float | None = None
+    k_n: float | None = None
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            object.__setattr__(self, f.name,
-                               check_positive(f"teleop gain {f.name!r}", getattr(self, f.name)))
+            value = getattr(self, f.name)
+            if value is None:
+                value = policy_defaults()[f.name]
+            object.__setattr__(self, f.name, check_positive(f"teleop gain {f.name!r}", value))
 
     def as_dict(self) -> dict[str, float]:
         return asdict(self)
@@ -111,7 +142,8 @@ class MasterController:
     with the exact model the master error obeys ``e1dd + k1 e1d + k2 e1 = 0`` (5.11).
     """
 
-    def __init__(self, arm: MasterArm | None = None, k1: float = 3.0, k2: float = 10.0) -> None:
+    def __init__(self, arm: MasterArm | None = None, k1: float | None = None,
+                 k2: float | None = None) -> None:
         self.arm = arm if arm is not None else MasterArm()
         gains = TeleopGains(k1=k1, k2=k2)
         self.k1, self.k2 = gains.k1, gains.k2
@@ -120,48 +152,6 @@ class MasterController:
                xdd_d: np.ndarray, F1: np.ndarray | None = None) -> np.ndarray:
         return master_feedback_linearizing_torque(self.arm, q1, qd1, x_d, xd_d, xdd_d,
                                                   self.k1, self.k2, F1=F1)
-
-
-# ---------------------------------------------------------------------------- linear algebra
-def _inv2(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Closed-form inverse and determinant of a stack of 2x2 matrices ``(..., 2, 2)``."""
-    det = A[..., 0, 0] * A[..., 1, 1] - A[..., 0, 1] * A[..., 1, 0]
-    if np.any(~(np.abs(det) > 1e-300)):
-        raise ValueError(f"the slave Jacobian lost rank (det(J2 J2^T) = {np.min(np.abs(det)):.3g});"
-                         " J2^+ = J2^T (J2 J2^T)^-1 is undefined")
-    inv = np.empty_like(A)
-    inv[..., 0, 0] = A[..., 1, 1]
-    inv[..., 1, 1] = A[..., 0, 0]
-    inv[..., 0, 1] = -A[..., 0, 1]
-    inv[..., 1, 0] = -A[..., 1, 0]
-    return inv / det[..., None, None], det
-
-
-def right_pseudo_inverse(J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``J^+ = J^T (J J^T)^-1`` (Appendix A (1)) and ``A^-1 = (J J^T)^-1`` for a full-row-rank
-    ``J (m, n)``. Raises ValueError at a singular ``J J^T``."""
-    A = J @ J.T
-    if A.shape == (2, 2):
-        A_inv, _ = _inv2(A)
-    else:
-        try:
-            A_inv = np.linalg.inv(A)
-        except np.linalg.LinAlgError:
-            raise ValueError(f"the Jacobian lost rank (det(J J^T) = {np.linalg.det(A):.3g}); "
-                             "J^+ = J^T (J J^T)^-1 is undefined") from None
-    return J.T @ A_inv, A_inv
-
-
-def pseudo_inverse_dot(J: np.ndarray, Jd: np.ndarray, A_inv: np.ndarray) -> np.ndarray:
-    """Analytic ``d/dt J^+`` for ``J^+ = J^T A^-1``, ``A = J J^T``:
-    ``Jdot^T A^-1 - J^T A^-1 (Jdot J^T + J Jdot^T) A^-1``, shape ``(n, m)``."""
-    Ad = Jd @ J.T + J @ Jd.T
-    return Jd.T @ A_inv - J.T @ A_inv @ Ad @ A_inv
-
-
-def manipulability(J: np.ndarray) -> np.ndarray:
-    """``beta = sqrt(det(J J^T))`` (5.37), for ``J (..., m, n)``."""
-    return np.sqrt(np.maximum(np.linalg.det(J @ np.swapaxes(J, -1, -2)), 0.0))
 
 
 # ---------------------------------------------------------------------------- sub-task
@@ -180,11 +170,8 @@ class SubTask:
 def _g_from_jacobians(J: np.ndarray, dJ: np.ndarray, k_y: float, k_s: float
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``(beta, y_a, J_s, g)`` for stacks ``J (B, 2, n)`` and ``dJ (B, n, 2, n)`` (``dJ[:, i] =
-    dJ/dq_i``). ``dbeta/dq_i = beta tr(J^+ dJ/dq_i)`` (Jacobi's formula)."""
-    A_inv, det = _inv2(J @ np.swapaxes(J, -1, -2))
-    beta = np.sqrt(np.maximum(det, 0.0))
-    J_pinv = np.swapaxes(J, -1, -2) @ A_inv  # (B, n, 2)
-    grad = beta[:, None] * np.einsum("bam,bima->bi", J_pinv, dJ)
+    dJ/dq_i``)."""
+    beta, grad = manipulability_gradient(J, dJ)  # (5.37)
     y_a = np.exp(-k_y * beta)  # (5.25)
     J_s = -k_y * y_a[:, None] * grad  # (5.27)
     g = -k_s * J_s * y_a[:, None]  # (5.29)
@@ -223,10 +210,12 @@ class LimitAvoidance:
         return -self.gain * (np.minimum(q - lo, 0.0) + np.maximum(q - hi, 0.0))
 
 
-def subtask(q: np.ndarray, qd: np.ndarray, k_y: float = 1.0, k_s: float = 1.0,
+def subtask(q: np.ndarray, qd: np.ndarray, k_y: float | None = None, k_s: float | None = None,
             limits: LimitAvoidance | None = None) -> SubTask:
-    """The sub-task terms of (5.25)-(5.29) for the planar slave at ``(q, qd)`` (shape ``(2n,)``)."""
-    return _slave_kinematics(np.asarray(q, float), np.asarray(qd, float), k_y, k_s, limits)[3]
+    """The sub-task terms of (5.25)-(5.29) for the planar slave at ``(q, qd)`` (shape ``(2n,)``);
+    ``k_y, k_s`` default to the YAML's."""
+    g = TeleopGains(k_y=k_y, k_s=k_s)
+    return _slave_kinematics(np.asarray(q, float), np.asarray(qd, float), g.k_y, g.k_s, limits)[3]
 
 
 def _slave_kinematics(q: np.ndarray, qd: np.ndarray, k_y: float, k_s: float,
@@ -358,10 +347,10 @@ class TeleopFeedbackLinearization(BaselinePolicy):
     (5.13)-(5.14). The master runs inside the env with ``env.unwrapped.master_gains``;
     :attr:`master` is the same law (5.8)-(5.9) for use outside the env.
 
-    Args:
+    Args (each ``None`` takes the value of :func:`policy_defaults`, i.e. the YAML):
         env: an ``OctArm/Teleop-v0`` env (only its policy attributes are read).
         k1, k2: master gains of (5.35) (reference only: they build :attr:`master`; default
-            the env's ``master_gains`` if it has them, else 3 and 10).
+            the env's ``master_gains`` if it has them, else the task YAML's).
         k3, k4: slave gains of (5.14) / (5.17).
         k_y, k_s: sub-task gains of (5.25), (5.29).
         k_n: null-space velocity gain of (5.23).
@@ -381,17 +370,24 @@ class TeleopFeedbackLinearization(BaselinePolicy):
     (``e2``, ``e_dot_N``, ``phi_N``, the sub-task terms: diagnostics for plots and tests).
     """
 
-    name = "teleop_feedback_linearization"
+    name = BASELINE_NAME
     tasks = ("teleop",)
     required_obs = TELEOP_OBS_KEYS
 
     def __init__(self, env: Any, k1: float | None = None, k2: float | None = None,
-                 k3: float = 10.0, k4: float = 15.0, k_y: float = 1.0, k_s: float = 1.0,
-                 k_n: float = 100.0, null_space: bool = True,
-                 null_space_sign: str = "corrected", limit_gain: float = 10.0,
-                 limit_margin: float = 0.15, zoh_midpoint: bool = True,
+                 k3: float | None = None, k4: float | None = None, k_y: float | None = None,
+                 k_s: float | None = None, k_n: float | None = None,
+                 null_space: bool | None = None, null_space_sign: str | None = None,
+                 limit_gain: float | None = None, limit_margin: float | None = None,
+                 zoh_midpoint: bool | None = None,
                  F2: np.ndarray | Callable[[np.ndarray], np.ndarray] | None = None) -> None:
         super().__init__(env)
+        yaml = policy_defaults()
+        null_space, null_space_sign, limit_gain, limit_margin, zoh_midpoint = (
+            yaml[name] if value is None else value
+            for name, value in (("null_space", null_space), ("null_space_sign", null_space_sign),
+                                ("limit_gain", limit_gain), ("limit_margin", limit_margin),
+                                ("zoh_midpoint", zoh_midpoint)))
         if self.nominal_model is None:
             raise ValueError(f"{self.name} needs the env's nominal_model (the slave's planar "
                              "PCC model), which is None")
@@ -407,8 +403,8 @@ class TeleopFeedbackLinearization(BaselinePolicy):
                 raise ValueError(f"{self.name}: obs_slices[{key!r}] has {width} entries, "
                                  f"expected {size} (docs/INTERFACES.md teleop layout)")
         mg = dict(getattr(getattr(env, "unwrapped", env), "master_gains", None) or {})
-        k1 = mg.get("k1", 3.0) if k1 is None else k1
-        k2 = mg.get("k2", 10.0) if k2 is None else k2
+        k1 = mg.get("k1") if k1 is None else k1
+        k2 = mg.get("k2") if k2 is None else k2
         self.gains = TeleopGains(k1=k1, k2=k2, k3=k3, k4=k4, k_y=k_y, k_s=k_s, k_n=k_n)
         if null_space_sign not in NULL_SPACE_SIGNS:
             raise ValueError(f"{self.name}: null_space_sign must be one of {NULL_SPACE_SIGNS}, "

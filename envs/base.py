@@ -22,7 +22,7 @@ FORWARDED = ("task", "obs_slices", "action_scale", "nominal_params", "nominal_mo
              "control_dt", "physics_dt", "control_hz", "n_substeps", "episode_seconds",
              "max_steps", "q_names", "q_min", "q_max", "qd_max", "obs_noise_std", "trajectory",
              "noise_snr_db", "obs_delay_steps", "actuation", "config", "state",
-             "plant_params", "kinematic")
+             "plant_params", "kinematic", "termination_penalty")
 
 
 class _Forward:

@@ -9,6 +9,7 @@ construction, with a ``ValueError`` that names the field and the allowed values.
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -20,6 +21,7 @@ from octarm_gym.model.params import SECTION_FIELDS, PlanarParams, default_params
 
 TASK_FILES = {"tracking": "tasks/tracking.yaml", "self_motion": "tasks/self_motion.yaml",
               "teleop": "tasks/teleop.yaml"}
+TASKS: tuple[str, ...] = tuple(TASK_FILES)  # the task families (env.unwrapped.task)
 COMMON_FILE = "tasks/common.yaml"
 ACTUATIONS = ("torque", "pneumatic")
 RENDER_MODES = (None, "rgb_array", "human")
@@ -62,6 +64,20 @@ def load_task_config(task: str, config: Mapping[str, Any] | str | Path | None = 
             raise ValueError(f"config must be a mapping or a YAML path, got {type(config).__name__}")
         cfg = deep_merge(cfg, config, "config", free_keys=("mismatch_default",))
     return cfg
+
+
+def check_termination_penalty(value: Any, max_steps: int) -> float:
+    """``"auto"`` -> ``max_steps`` (the largest return an episode of bounded per-step reward in
+    (0, 1] can earn), else a finite number >= 0."""
+    if value == "auto":
+        return float(max_steps)
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        out = float("nan")
+    if isinstance(value, bool) or not (math.isfinite(out) and out >= 0):
+        raise ValueError(f"termination_penalty must be 'auto' or a number >= 0, got {value!r}")
+    return out
 
 
 def check_unknown_kwargs(unknown: Mapping[str, Any], allowed: tuple[str, ...], env_id: str) -> None:

@@ -85,6 +85,8 @@ class TaskCore:
         self.control_dt = self.n_substeps * self.physics_dt
         self.episode_seconds = C.check_positive("episode_seconds", cfg["episode_seconds"])
         self.max_steps = max(1, int(round(self.episode_seconds * self.control_hz)))
+        self.termination_penalty = C.check_termination_penalty(cfg["termination_penalty"],
+                                                               self.max_steps)
         if self.trajectories:
             self.trajectory = C.check_choice("trajectory", cfg["trajectory"], self.trajectories)
         else:
@@ -138,7 +140,8 @@ class TaskCore:
         rms = self._noise_rms(self.q_names)
         out = [Channel("q", self.q_min - m * span, self.q_max + m * span, True, rms)]
         if with_qd:
-            vmax = self.qd_max * (1 + m)
+            vmax = np.minimum(C.per_dof(self.config["qd_obs_max"], self.q_names, "qd_obs_max"),
+                              self.qd_max)
             out.append(Channel("qd", -vmax, vmax, True,
                                self._noise_rms(tuple(n + "_dot" for n in self.q_names))))
         return out
@@ -213,9 +216,18 @@ class TaskCore:
 
     def _plant_step(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, n_steps: int,
                     rows: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Advance the rows (all if ``rows is None``) of ``(q, qd)`` under ``tau``."""
+        """Advance the rows (all if ``rows is None``) of ``(q, qd)`` under ``tau``; the other
+        rows (sub-envs waiting for their autoreset) are returned unchanged with status 0."""
         if self._shared_plant is not None:
-            return self._shared_plant.step(q, qd, tau, self.physics_dt, n_steps)
+            if rows is None or rows.size == self.B:
+                return self._shared_plant.step(q, qd, tau, self.physics_dt, n_steps)
+            # the kernel integrates each row on its own: a subset gives the same bits
+            q, qd = q.copy(), qd.copy()
+            status = np.zeros(self.B, dtype=np.int64)
+            if rows.size:
+                q[rows], qd[rows], status[rows] = self._shared_plant.step(
+                    q[rows], qd[rows], tau[rows], self.physics_dt, n_steps)
+            return q, qd, status
         q, qd = q.copy(), qd.copy()
         status = np.zeros(self.B, dtype=np.int64)
         for b in (range(self.B) if rows is None else rows):
@@ -288,13 +300,15 @@ class TaskCore:
             else:
                 reasons[b] = (f"left limits: |{name}_dot| > qd_max ({name}_dot = "
                               f"{self.qd[b, i]:.6g}, limit {self.qd_max[i]:.6g})")
-        # the episode ends here: saturate the state at the observation bounds, so that the
-        # terminal observation, reward and info stay finite and bounded even after a blow-up
-        np.clip(self.q, self._q_clip[0], self._q_clip[1], out=self.q)
+        # the episode ends here: saturate the state of the ending rows (only those: the others
+        # go on) at the observation bounds, so that the terminal observation, reward and info
+        # stay finite and bounded even after a blow-up
+        ended = bad.any(axis=1) | (status != 0)
+        self.q[ended] = np.clip(self.q[ended], self._q_clip[0], self._q_clip[1])
         if not self.kinematic:
-            np.clip(self.qd, self._qd_clip[0], self._qd_clip[1], out=self.qd)
+            self.qd[ended] = np.clip(self.qd[ended], self._qd_clip[0], self._qd_clip[1])
         self._after_saturation()
-        return reasons, bad.any(axis=1) | (status != 0)
+        return reasons, ended
 
     def _after_saturation(self) -> None:
         """Hook: recompute quantities derived from the state after it was saturated."""
@@ -358,7 +372,8 @@ class TaskCore:
         metrics = self._metrics()
         info = self._base_info(np.zeros((self.B, self.action_dim)),
                                np.zeros((self.B, self.action_dim)), np.zeros(self.B, bool),
-                               np.full(self.B, None, dtype=object), metrics)
+                               np.full(self.B, None, dtype=object), metrics,
+                               np.zeros(self.B, bool))
         return obs, {k: v[rows] for k, v in info.items()}
 
     reset_options: tuple[str, ...] = ("q", "qd")
@@ -383,12 +398,7 @@ class TaskCore:
         """One control step of every row (of the ``active`` rows only if given; the others
         keep their state and draw no random numbers). Returns batched
         ``(obs, reward, terminated, truncated, info)``."""
-        a = np.asarray(action, dtype=np.float64).reshape(self.B, self.action_dim)
-        if np.abs(a).max() <= 1.0:
-            clipped = np.zeros(self.B, dtype=bool)
-        else:  # out of range or NaN
-            clipped = ~(np.abs(a).max(axis=1) <= 1.0)
-            a = np.clip(np.where(np.isfinite(a), a, 0.0), -1.0, 1.0)
+        a, clipped, nonfinite = self._action(action)
         cmd = a * self._scale_b
         applied, status = self._physics(cmd, active)
         if active is None:
@@ -403,10 +413,33 @@ class TaskCore:
         if reasons.any():
             truncated &= ~terminated
         metrics = self._metrics()
-        reward = self._reward(a, metrics)
+        reward = self._reward(a, metrics, terminated)
         obs = self._observe(None if active is None else np.flatnonzero(active))
-        info = self._base_info(applied, cmd, clipped, reasons, metrics)
+        info = self._base_info(applied, cmd, clipped, reasons, metrics, nonfinite)
         return obs, reward, terminated, truncated, info
+
+    def _action(self, action: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The normalized action ``(B, action_dim)`` inside ``[-1, 1]`` and the per-row flags
+        ``(clipped, nonfinite)``: out-of-range components saturate at the bound, ``+inf`` at
+        +1, ``-inf`` at -1, NaN becomes 0; ``clipped`` marks rows with any component changed,
+        ``nonfinite`` rows with an infinite or NaN component."""
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (self.B, self.action_dim) and not (self.B == 1
+                                                          and a.shape == (self.action_dim,)):
+            want = (f"({self.action_dim},)" if self.B == 1
+                    else f"({self.B}, {self.action_dim}) (num_envs, action_dim)")
+            raise ValueError(f"{self.env_id}: action must have shape {want}, got shape "
+                             f"{a.shape}")
+        a = a.reshape(self.B, self.action_dim)
+        peak = np.abs(a).max()
+        if peak <= 1.0:  # the common case: in range and finite (NaN compares False)
+            no = np.zeros(self.B, dtype=bool)
+            return a, no, no.copy()
+        nonfinite = ~np.isfinite(a).all(axis=1)
+        clipped = ~(np.abs(a).max(axis=1) <= 1.0)
+        if nonfinite.any():
+            a = np.where(np.isnan(a), 0.0, a)
+        return np.clip(a, -1.0, 1.0), clipped, nonfinite
 
     def _after_physics(self, active: np.ndarray | None) -> None:
         """Hook: advance task state other than the arm (e.g. the master arm)."""
@@ -414,12 +447,30 @@ class TaskCore:
     def _metrics(self) -> dict[str, np.ndarray]:  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def _reward(self, a: np.ndarray, metrics: dict[str, np.ndarray]) -> np.ndarray:
+    def _cost(self, a: np.ndarray, metrics: dict[str, np.ndarray]) -> np.ndarray:
+        """Per-row non-negative cost of this step (the task's weighted squared errors)."""
         raise NotImplementedError  # pragma: no cover
 
-    def _base_info(self, applied, cmd, clipped, reasons, metrics) -> dict[str, np.ndarray]:
+    def _reward(self, a: np.ndarray, metrics: dict[str, np.ndarray],
+                terminated: np.ndarray) -> np.ndarray:
+        """Bounded positive reward ``1 / (1 + cost)`` in (0, 1] per step, minus
+        ``termination_penalty`` on the step that terminates (``envs/README.md``, "Rewards").
+
+        With the default penalty ``max_steps`` (the largest return an episode can earn), every
+        episode that leaves the limits scores below 0 and every episode that lasts scores above
+        0: ending an episode early never raises its return. Truncation (the time limit) costs
+        nothing, so bootstrapping stays correct.
+        """
+        reward = 1.0 / (1.0 + self._cost(a, metrics))
+        if terminated.any():
+            reward[terminated] -= self.termination_penalty
+        return reward
+
+    def _base_info(self, applied, cmd, clipped, reasons, metrics,
+                   nonfinite) -> dict[str, np.ndarray]:
         info = {"time": self.t.copy(), "tau": applied if applied is not cmd else cmd.copy(),
-                "tau_command": cmd, "action_clipped": clipped, "termination_reason": reasons}
+                "tau_command": cmd, "action_clipped": clipped, "action_nonfinite": nonfinite,
+                "termination_reason": reasons}
         info.update(metrics)
         if self.pneumatic is not None:
             info["pressure"] = self.pressure.reshape(self.B, -1).copy()

@@ -283,10 +283,9 @@ class SelfMotionCore(TaskCore):
         self._sq = (drift2, shape2)  # squared metrics, reused by the reward
         return {"tip_drift": np.sqrt(drift2), "shape_error": np.sqrt(shape2)}
 
-    def _reward(self, a: np.ndarray, metrics: dict[str, np.ndarray]) -> np.ndarray:
+    def _cost(self, a: np.ndarray, metrics: dict[str, np.ndarray]) -> np.ndarray:
         drift2, shape2 = self._sq
-        return -(drift2 * self._w_tip + shape2 * self._w_shape
-                 + (a * a).sum(axis=1) * self._w_act)
+        return drift2 * self._w_tip + shape2 * self._w_shape + (a * a).sum(axis=1) * self._w_act
 
     def render_data(self, b: int) -> dict[str, Any]:
         if self.kinematic:
@@ -323,8 +322,10 @@ class SelfMotionEnv(OctArmEnv):
         ``shape_goal`` 16-21, ``goal_mask`` 22-27.
 
     Rewards:
-        ``-( tip_weight (tip_drift/tip_scale)^2 + shape_weight (shape_error/shape_scale)^2
-        + action_weight mean(a^2) )`` (``configs/tasks/self_motion.yaml``).
+        ``1 / (1 + cost)`` per step (``termination_penalty`` subtracted on the step that
+        terminates), ``cost = tip_weight (tip_drift/tip_scale)^2 + shape_weight
+        (shape_error/shape_scale)^2 + action_weight mean(a^2)``
+        (``configs/tasks/self_motion.yaml``).
 
     Starting State:
         ``init="random"``: a seeded bent, non-singular shape (Figure 4.7-like for the

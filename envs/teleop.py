@@ -27,9 +27,18 @@ from octarm_gym.envs.core import Channel, TaskCore
 from octarm_gym.envs.trajectories import OPERATOR_TRAJECTORIES, make_operator_trajectory
 from octarm_gym.model.master_arm import MasterArm, master_feedback_linearizing_torque
 from octarm_gym.model.planar_kinematics import planar_backbone, planar_points
+from octarm_gym.model.redundancy import manipulability
 
 MASTER_MODELS = ("analytic", "simulated")
 ELBOWS = ("up", "down")
+INITS = ("random", "thesis")
+
+
+def _check_pair(name: str, value: Any) -> np.ndarray:
+    out = np.asarray(value, dtype=float)
+    if out.shape != (2,) or not np.all(np.isfinite(out)):
+        raise ValueError(f"{name} must be a pair (dX, dZ) in m, got {value!r}")
+    return out
 
 
 class TeleopCore(TaskCore):
@@ -37,7 +46,7 @@ class TeleopCore(TaskCore):
 
     task = "teleop"
     env_id = "OctArm/Teleop-v0"
-    extra_kwargs = ("master_model", "master_offset")
+    extra_kwargs = ("master_model", "master_offset", "init")
     trajectories = OPERATOR_TRAJECTORIES
 
     def _setup_task(self) -> None:
@@ -49,15 +58,17 @@ class TeleopCore(TaskCore):
                              "k2": C.check_positive("master_gains.k2", gains["k2"])}
         self.master_model = C.check_choice("master_model", cfg["master_model"], MASTER_MODELS)
         self.master_elbow = C.check_choice("master_elbow", cfg["master_elbow"], ELBOWS)
-        off = np.asarray(cfg["master_offset"], dtype=float)
-        if off.shape != (2,) or not np.all(np.isfinite(off)):
-            raise ValueError(f"master_offset must be a pair (dX, dZ) in m, got "
-                             f"{cfg['master_offset']!r}")
-        self.master_offset = off
+        self.init = C.check_choice("init", cfg["init"], INITS)
+        self.master_offset = _check_pair("master_offset", cfg["master_offset"])
+        ri = cfg["random_init"]
+        self.random_offset = _check_pair("random_init.master_offset", ri["master_offset"])
+        self.random_s_jitter = float(ri["s_jitter"])
+        self.random_k_jitter = float(ri["k_jitter"])
         self.k_y = C.check_positive("k_y", cfg["k_y"])
         rw = cfg["reward"]
         self.e2_scale = C.check_positive("reward.e2_scale", rw["e2_scale"])
-        self.ya_weight, self.action_weight = float(rw["ya_weight"]), float(rw["action_weight"])
+        self.beta_min = C.check_positive("reward.beta_min", rw["beta_min"])
+        self.beta_weight, self.action_weight = float(rw["beta_weight"]), float(rw["action_weight"])
         self._w_e2, self._w_act = 1.0 / self.e2_scale ** 2, self.action_weight / 6.0
         si = cfg["slave_init"]
         self.slave_k0, self.slave_k_jitter = float(si["k0"]), float(si["k_jitter"])
@@ -78,6 +89,9 @@ class TeleopCore(TaskCore):
             Channel("x_master", np.full(2, -reach), np.full(2, reach), measured=True),
             Channel("xd_master", np.full(2, -xd_max), np.full(2, xd_max), measured=True),
             Channel("xdd_master", np.full(2, -xdd_max), np.full(2, xdd_max), measured=True),
+            # derived from the measured q and x_master (_derive_from_measurement)
+            Channel("x_slave", np.full(2, -reach), np.full(2, reach)),
+            Channel("e2", np.full(2, -2 * reach), np.full(2, 2 * reach)),
         ]
         B = self.B
         self.e1_state = np.zeros((B, 4))
@@ -98,13 +112,21 @@ class TeleopCore(TaskCore):
         traj = make_operator_trajectory(self.trajectory, rng, self._traj_cfg)
         self.operator.set_rows(np.array([b]), traj)
         n = self.nominal_params.n_sections
-        s = self.nominal_params.s0 * (1.0 + rng.uniform(-1.0, 1.0, size=n) * self.slave_s_jitter)
-        k = self.slave_k0 + rng.uniform(-1.0, 1.0, size=n) * self.slave_k_jitter
+        if self.init == "thesis":
+            s_jit, k0, k_jit = self.slave_s_jitter, self.slave_k0, self.slave_k_jitter
+        else:
+            s_jit, k0, k_jit = self.random_s_jitter, 0.0, self.random_k_jitter
+        s = self.nominal_params.s0 * (1.0 + rng.uniform(-1.0, 1.0, size=n) * s_jit)
+        k = k0 + rng.uniform(-1.0, 1.0, size=n) * k_jit
         self.q[b] = np.stack([s, k], axis=-1).reshape(-1)
         self.qd[b] = 0.0
         self._override_state(b, options)
         ref = traj(0.0)
-        x0 = ref.q + self.master_offset  # the master starts at rest, offset from x_d(0)
+        if self.init == "thesis" or self.kwargs["master_offset"] is not None:
+            offset = self.master_offset
+        else:
+            offset = rng.uniform(-1.0, 1.0, size=2) * self.random_offset
+        x0 = ref.q + offset  # the master starts at rest, offset from x_d(0)
         self.e1_state[b] = np.concatenate([ref.q - x0, ref.qd])
         self.q_master[b] = self.master.inverse_kinematics(x0, self.master_elbow)
         self.qd_master[b] = 0.0
@@ -183,23 +205,31 @@ class TeleopCore(TaskCore):
         self._slave = (pos[:, 0, :], jac[:, 0, :, :])
 
     def _true_observation(self) -> np.ndarray:
+        tip = self._slave[0]
         return np.concatenate([self.q, self.qd, self.x_master, self.xd_master,
-                               self.xdd_master], axis=1)
+                               self.xdd_master, tip, self.x_master - tip], axis=1)
+
+    def _derive_from_measurement(self, obs: np.ndarray) -> None:
+        """The slave tip and e2 as a controller would compute them from the sensors."""
+        n = self.nominal_params.n_sections
+        tip = planar_points(obs[:, self.obs_slices["q"]], [n - 1], [1.0])[0][:, 0, :]
+        obs[:, self.obs_slices["x_slave"]] = tip
+        obs[:, self.obs_slices["e2"]] = obs[:, self.obs_slices["x_master"]] - tip
 
     def _metrics(self) -> dict[str, np.ndarray]:
         tip, J = self._slave
-        j0, j1 = J[:, 0], J[:, 1]
-        g01 = (j0 * j1).sum(axis=1)
-        det = (j0 * j0).sum(axis=1) * (j1 * j1).sum(axis=1) - g01 * g01  # det(J2 J2^T)
-        beta = np.sqrt(np.maximum(det, 0.0))  # (5.37)
+        beta = manipulability(J)  # (5.37)
         return {"e1": self._ref.q - self.x_master,   # (5.7)
                 "e2": self.x_master - tip,           # (5.12)
                 "beta": beta, "y_a": np.exp(-self.k_y * beta)}  # (5.25)
 
-    def _reward(self, a: np.ndarray, metrics: dict[str, np.ndarray]) -> np.ndarray:
+    def _cost(self, a: np.ndarray, metrics: dict[str, np.ndarray]) -> np.ndarray:
         e2 = metrics["e2"]
-        return -((e2 * e2).sum(axis=1) * self._w_e2 + metrics["y_a"] * self.ya_weight
-                 + (a * a).sum(axis=1) * self._w_act)
+        # a hinge on the manipulability: zero unless beta falls below beta_min (no term of
+        # the cost is unavoidable; the thesis's y_a (5.25) stays in info)
+        low = np.maximum(0.0, 1.0 - metrics["beta"] / self.beta_min)
+        return ((e2 * e2).sum(axis=1) * self._w_e2 + low * low * self.beta_weight
+                + (a * a).sum(axis=1) * self._w_act)
 
     def render_data(self, b: int) -> dict[str, Any]:
         if self.master_model == "analytic":
@@ -220,27 +250,33 @@ class TeleopEnv(OctArmEnv):
         The master follows ``x_d(t)`` ((5.36): ``[0.01 sin t, 1 + 0.01 cos t]``, or a random
         smooth trajectory) under its feedback-linearizing controller (5.8)-(5.9), gains
         ``k1 = 3, k2 = 10`` (5.35), starting at rest ``master_offset`` away from ``x_d(0)``.
-        The slave (planar 3-section PCC) starts at rest near straight (curvatures ~0.01, as
-        the thesis); the agent commands its generalized forces so that its tip follows the
-        master's: ``e2 = x_master - x_slave`` (5.12).
+        The slave (planar 3-section PCC) starts at rest: ``init="thesis"`` near straight
+        (curvatures 0.01, as the thesis) with the master ``master_offset`` from ``x_d(0)``;
+        ``init="random"`` (default) with seeded lengths, curvatures and master offset
+        (``random_init`` in ``configs/tasks/teleop.yaml``). The agent commands the slave's
+        generalized forces so that its tip follows the master's: ``e2 = x_master - x_slave``
+        (5.12).
 
     Action Space:
         ``Box(-1, 1, (6,), float32)``: ``tau = action * tau_max``.
 
-    Observation Space (18, float64): ``q`` 0-5 and ``qd`` 6-11 of the slave (measured),
+    Observation Space (22, float64): ``q`` 0-5 and ``qd`` 6-11 of the slave (measured),
         ``x_master`` 12-13 (m), ``xd_master`` 14-15 (m/s), ``xdd_master`` 16-17 (m/s^2),
-        master tip in the X-Z plane of the slave's base frame.
+        master tip in the X-Z plane of the slave's base frame; ``x_slave`` 18-19 (m), the
+        slave tip computed from the measured ``q``, and ``e2`` 20-21 (m) = ``x_master -
+        x_slave`` (5.12) from the measured values.
 
     Rewards:
-        ``-( (|e2|/e2_scale)^2 + ya_weight y_a + action_weight mean(a^2) )`` with
-        ``y_a = exp(-k_y beta)`` (5.25), ``beta = sqrt(det(J2 J2^T))`` (5.37).
+        ``1 / (1 + cost)`` per step (``termination_penalty`` subtracted on the step that
+        terminates), ``cost = (|e2|/e2_scale)^2 + beta_weight max(0, 1 - beta/beta_min)^2
+        + action_weight mean(a^2)``, ``beta = sqrt(det(J2 J2^T))`` (5.37).
 
     Episode End:
         terminated when the slave leaves its limits or diverges; truncated after
         ``episode_seconds``.
 
     Arguments: see ``envs/README.md`` (common kwargs, plus ``master_model``,
-    ``master_offset``).
+    ``master_offset``, ``init``).
     """
 
     core_cls = TeleopCore

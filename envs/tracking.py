@@ -36,7 +36,7 @@ class TrackingCore(TaskCore):
         self.error_scale = C.check_positive("reward.error_scale", rw["error_scale"])
         self.action_weight = float(rw["action_weight"])
         span = self.q_max - self.q_min
-        # reward = -(e^2 @ _w_err + |a|^2 * _w_act)
+        # cost = e^2 @ _w_err + |a|^2 * _w_act, reward = 1 / (1 + cost)
         self._w_err = self.reward_weights / self.reward_weights.sum() / (self.error_scale * span) ** 2
         self._w_act = self.action_weight / 6.0
         self.qd_ref_max = C.per_dof(cfg["qd_ref_max"], self.q_names, "qd_ref_max")
@@ -92,10 +92,10 @@ class TrackingCore(TaskCore):
     def _metrics(self) -> dict[str, np.ndarray]:
         return {"config_error": self._ref.q - self.q}
 
-    def _reward(self, a: np.ndarray, metrics: dict[str, np.ndarray]) -> np.ndarray:
+    def _cost(self, a: np.ndarray, metrics: dict[str, np.ndarray]) -> np.ndarray:
         e = metrics["config_error"]
         # elementwise products and row sums (not BLAS matmul): bit-identical for any batch size
-        return -((e * e * self._w_err).sum(axis=1) + (a * a).sum(axis=1) * self._w_act)
+        return (e * e * self._w_err).sum(axis=1) + (a * a).sum(axis=1) * self._w_act
 
     def render_data(self, b: int) -> dict[str, Any]:
         ghost = planar_backbone(self._ref.q[b], 12)
@@ -131,8 +131,10 @@ class ConfigTrackingEnv(OctArmEnv):
         ====== ========= ======================================== ============
 
     Rewards:
-        ``-( sum_i w_i (e_i / (error_scale range_i))^2 / sum_i w_i + action_weight mean(a^2) )``
-        with ``e = q_d - q``, ``range = q_max - q_min`` (``configs/tasks/tracking.yaml``).
+        ``1 / (1 + cost)`` per step (``termination_penalty`` subtracted on the step that
+        terminates), ``cost = sum_i w_i (e_i / (error_scale range_i))^2 / sum_i w_i
+        + action_weight mean(a^2)`` with ``e = q_d - q``, ``range = q_max - q_min``
+        (``configs/tasks/tracking.yaml``).
 
     Starting State:
         ``q = q_d(0) + U(-1, 1) init_offset range``, ``qd = qd_d(0)``.

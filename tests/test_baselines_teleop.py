@@ -174,7 +174,8 @@ def test_slave_law_gives_the_commanded_task_acceleration(model) -> None:
 # ------------------------------------------------------------------ through OctArm/Teleop-v0
 def _teleop_run(seconds: float, control_hz: int = 1000, **kwargs):
     env_kw = {k: kwargs.pop(k) for k in ("noise_snr_db",) if k in kwargs}
-    env = gym.make("OctArm/Teleop-v0", control_hz=control_hz, episode_seconds=seconds, **env_kw)
+    env = gym.make("OctArm/Teleop-v0", control_hz=control_hz, episode_seconds=seconds,
+                   init="thesis", **env_kw)
     policy = make_baseline("teleop_feedback_linearization", env, **kwargs)
     obs, info = env.reset(seed=0)
     infos = [info]
@@ -253,9 +254,9 @@ def test_wrong_observation_shape_raises() -> None:
     env = gym.make("OctArm/Teleop-v0")
     policy = make_baseline("teleop_feedback_linearization", env)
     obs, _ = env.reset(seed=0)
-    with pytest.raises(ValueError, match=r"observation must have shape \(18,\)"):
+    with pytest.raises(ValueError, match=r"observation must have shape \(22,\)"):
         policy.predict(obs[:12])
-    with pytest.raises(ValueError, match=r"observation must have shape \(18,\)"):
+    with pytest.raises(ValueError, match=r"observation must have shape \(22,\)"):
         policy.predict(np.zeros(24))
     action, _ = policy.predict(np.stack([obs, obs]))  # batches work
     assert action.shape == (2, 6) and np.all(np.abs(action) <= 1)

@@ -18,7 +18,7 @@ LAYOUTS = {
     ("OctArm/SelfMotion-v0", "kinematic"): [("q", 6), ("tip", 3), ("tip_target", 3),
                                             ("shape_goal", 6), ("goal_mask", 6)],
     ("OctArm/Teleop-v0", None): [("q", 6), ("qd", 6), ("x_master", 2), ("xd_master", 2),
-                                 ("xdd_master", 2)],
+                                 ("xdd_master", 2), ("x_slave", 2), ("e2", 2)],
 }
 COMMON_INFO = {"time", "tau", "tau_command", "action_clipped", "termination_reason"}
 TASK_INFO = {"tracking": {"config_error"}, "self_motion": {"tip_drift", "shape_error"},

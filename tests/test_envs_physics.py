@@ -65,7 +65,9 @@ def test_noise_at_40_db_has_the_intended_power_ratio():
     env = gym.make("OctArm/ConfigTracking-v0", noise_snr_db=40.0, init_offset=0.0)
     u = env.unwrapped
     sl = slice(0, 12)  # q and qd are the sensor channels
-    obs, _ = env.reset(seed=1)
+    # at rest in the rest shape: the passive arm stays there, far inside the observation Box
+    # (a swinging passive arm's rates would saturate at the Box and bias the noise estimate)
+    obs, _ = env.reset(seed=1, options={"q": default_params().q_rest, "qd": np.zeros(6)})
     noise = [obs[sl] - np.concatenate([u.state["q"][0], u.state["qd"][0]])]
     for _ in range(600):
         obs, *_ = env.step(ZERO)
@@ -288,8 +290,8 @@ def test_dynamic_self_motion_starts_bent_at_rest_and_measures_drift():
 
 # ---------------------------------------------------------------- teleoperation
 def test_teleop_master_closed_loop_matches_5_11_and_the_simulated_master():
-    ana = gym.make("OctArm/Teleop-v0")
-    sim = gym.make("OctArm/Teleop-v0", master_model="simulated")
+    ana = gym.make("OctArm/Teleop-v0", init="thesis")
+    sim = gym.make("OctArm/Teleop-v0", master_model="simulated", init="thesis")
     oa, ia = ana.reset(seed=0)
     os_, _ = sim.reset(seed=0)
     u = ana.unwrapped
@@ -316,8 +318,27 @@ def test_teleop_master_closed_loop_matches_5_11_and_the_simulated_master():
 
 
 def test_teleop_slave_starts_near_straight_at_rest():
-    env = gym.make("OctArm/Teleop-v0")
+    env = gym.make("OctArm/Teleop-v0", init="thesis")
     obs, _ = env.reset(seed=0)
     np.testing.assert_allclose(obs[1:6:2], 0.01)
     np.testing.assert_allclose(obs[0:6:2], default_params().s0)
     assert np.all(obs[6:12] == 0)
+
+
+def test_teleop_random_start_differs_per_seed_and_observes_the_slave_tip_and_e2():
+    env = gym.make("OctArm/Teleop-v0", noise_snr_db=40)
+    sl = env.unwrapped.obs_slices
+    starts = []
+    for seed in range(3):
+        obs, info = env.reset(seed=seed)
+        assert np.all(env.unwrapped.state["qd"] == 0)  # at rest
+        starts.append(obs[sl["q"]])
+        # x_slave and e2 come from the measured (noisy) q and x_master, as a controller's
+        tip = planar_tip(obs[sl["q"]])
+        np.testing.assert_allclose(obs[sl["x_slave"]], tip, atol=1e-12)
+        np.testing.assert_allclose(obs[sl["e2"]], obs[sl["x_master"]] - tip, atol=1e-12)
+        assert 0 < np.linalg.norm(obs[sl["e2"]] - info["e2"]) < 0.05  # near the true e2
+    assert np.ptp(np.array(starts), axis=0).max() > 0.1
+    exact = gym.make("OctArm/Teleop-v0")  # without noise the observed e2 is the true one
+    obs, info = exact.reset(seed=0)
+    np.testing.assert_allclose(obs[sl["e2"]], info["e2"], atol=1e-12)

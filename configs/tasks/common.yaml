@@ -10,9 +10,21 @@ actuation: torque            # "torque" (ideal generalized forces, thesis) or "p
 gravity: false               # false: on a table (thesis); true: hanging, g along the base tangent
 gravity_magnitude: 9.81      # m/s^2, used by gravity: true
 
+# Reward (envs/README.md "Rewards"): every task's per-step reward is 1 / (1 + cost) in (0, 1]
+# (cost = the task's weighted squared errors, configs/tasks/<task>.yaml), and the step that
+# terminates (left limits, diverged) also pays termination_penalty: "auto" = max_steps, the
+# largest return an episode can earn, so a failed episode always scores below 0 and a lasting
+# one above 0. Truncation at episode_seconds is free.
+termination_penalty: auto
+
 # Box bounds of measured channels: the arm's limits widened by this fraction of the range
 # (the step that terminates may overshoot a limit; observations are clipped to the Box).
 obs_margin: 0.25
+# Box bounds of the measured rates qd [m/s], [1/(m s)]: the fastest motion a controller
+# needs, with room (the thesis controllers stay below 0.7 m/s and 35 1/(m s) on every task,
+# also under mismatch); faster readings saturate at the bound. Usable for scaling
+# (gymnasium.wrappers.RescaleObservation(env, -1.0, 1.0) maps the Box to [-1, 1]).
+qd_obs_max: {s: 2.0, k: 100.0}
 # Velocity limits [m/s], [1/(m s)]: leaving them terminates ("left limits: |k2_dot| > qd_max").
 # They are a divergence guard: full-scale random forces on the default arm reach ~50 m/s and
 # ~1000 1/(m s) inside its configuration limits; a controller needs far less.

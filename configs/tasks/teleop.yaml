@@ -6,19 +6,29 @@ trajectory: thesis              # thesis (5.36) | random (smooth sum of sines)
 master_gains: {k1: 3.0, k2: 10.0}     # (5.35)
 master_model: analytic          # analytic: exact closed loop (5.11); simulated: integrate (5.1) under (5.8)-(5.9)
 master_elbow: up                # inverse-kinematics branch of the master's initial configuration
-master_offset: [0.02, -0.02]    # m, initial master tip = x_d(0) + offset, at rest (e1 decays)
+init: random                    # random (seeded start, random_init below) | thesis (the fixed start of Ch. 5)
+master_offset: [0.02, -0.02]    # m, init: thesis: initial master tip = x_d(0) + offset, at rest (e1 decays)
 k_y: 1.0                        # (5.35), y_a = exp(-k_y beta) (5.25)
+random_init:
+  # init: random: s = s0 (1 + U(-1, 1) s_jitter), k = U(-1, 1) k_jitter, master offset
+  # U(-1, 1) * master_offset per axis (an explicit master_offset kwarg fixes it instead)
+  s_jitter: 0.05
+  k_jitter: 0.5                 # 1/m (the thesis controller handles all such starts)
+  master_offset: [0.03, 0.03]   # m
 slave_init:
-  # the thesis starts the slave at rest "with the section curvatures set near 0":
+  # init: thesis. The thesis starts the slave at rest "with the section curvatures set near 0":
   # s = s0 (1 + U(-1, 1) s_jitter), k = k0 + U(-1, 1) k_jitter.
   k0: 0.01
   k_jitter: 0.0
   s_jitter: 0.0
 reward:
-  # r = -( (|e2| / e2_scale)^2 + ya_weight * y_a + action_weight * mean(a^2) ),
-  # y_a = exp(-k_y beta) in (0, 1] grows as the manipulability beta (5.37) falls.
+  # r = 1 / (1 + cost) (envs/README.md "Rewards"),
+  # cost = (|e2| / e2_scale)^2 + beta_weight * max(0, 1 - beta / beta_min)^2 + action_weight * mean(a^2):
+  # the manipulability beta (5.37) costs only below beta_min (the straight arm has beta = 0.69;
+  # the thesis controller keeps beta >= 0.6), so perfect tracking costs nothing.
   e2_scale: 0.02                # m
-  ya_weight: 1.0
+  beta_min: 0.3
+  beta_weight: 1.0
   action_weight: 0.01
 trajectories:
   random:

@@ -2,6 +2,22 @@
 
 Each command module defines ``NAME``, ``HELP``, ``add_arguments(parser)`` and ``run(args) -> int``;
 modules are imported only when their subcommand runs, so ``octarm --help`` stays fast.
+
+User errors, one rule for every command: whatever the user got wrong (a typo in a choice, a
+value of the wrong type, a missing or malformed config file, an output path that is a file
+or cannot be written) ends in ONE line on stderr, ``octarm: error: <what is wrong>``, and
+exit code 2, before any work starts.
+
+- argparse's own errors (unknown option, invalid choice, wrong type) go through
+  :meth:`Parser.error`: ``octarm: error: <command>: <argparse's message> (see 'octarm
+  <command> --help')``.
+- A command raises :class:`octarm_gym.apps.errors.UsageError` for everything else; wrapping
+  its validation in ``with user_input():`` (same module) turns the ``ValueError``,
+  ``OSError`` and YAML errors of the layers below into one (YAML syntax errors name the file,
+  line and column). :func:`main` prints it and returns 2. Any other exception is a bug or a
+  failure of the work itself and keeps its traceback.
+- Output folders: :mod:`octarm_gym.apps.run_dirs` (a timestamped run folder under the
+  ``--out`` root, ``latest`` pointing at the newest, ``--force`` to write into a given one).
 """
 
 from __future__ import annotations
@@ -10,8 +26,10 @@ import argparse
 import importlib
 import logging
 import sys
+from typing import NoReturn
 
 from octarm_gym import __version__
+from octarm_gym.apps.errors import UsageError
 
 # subcommand name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -23,8 +41,30 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
+class _StderrNow:
+    """``sys.stderr`` as it is at each write: the progress bar (:mod:`.progress`) redirects it,
+    so log records print above the bar instead of through it."""
+
+    def write(self, text: str) -> int:
+        return sys.stderr.write(text)
+
+    def flush(self) -> None:
+        sys.stderr.flush()
+
+
+class Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are the one line ``octarm: error: ...``, exit code 2.
+
+    Subcommand parsers are of this class too (argparse uses the parent's class)."""
+
+    def error(self, message: str) -> NoReturn:
+        where = self.prog.removeprefix("octarm").strip()
+        text = f"{where}: {message}" if where else message
+        self.exit(2, f"octarm: error: {' '.join(text.split())} (see '{self.prog} --help')\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="octarm",
         description="OctArm Gym: benchmark suite for extensible continuum manipulators.",
     )
@@ -46,25 +86,29 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run ``octarm`` with ``argv``; returns the exit code (2: a user error, one line)."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version (0) or a usage error (2, already printed)
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
-                        format="%(levelname)s %(name)s: %(message)s")
+                        format="%(levelname)s %(name)s: %(message)s",
+                        handlers=[logging.StreamHandler(_StderrNow())])
     if args.command is None:
         parser.print_help()
         return 0
-    if getattr(args, "_missing", False):
-        parser.error(f"command {args.command!r} is not available in this build")
-    mod = importlib.import_module(args._module)
     try:
+        if getattr(args, "_missing", False):
+            raise UsageError(f"command {args.command!r} is not available in this build")
+        mod = importlib.import_module(args._module)
         return int(mod.run(args) or 0)
+    except UsageError as exc:
+        print(f"octarm: error: {exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
-    except ValueError as exc:
-        # bad input: a clear message, no traceback
-        print(f"octarm {args.command}: error: {exc}", file=sys.stderr)
-        return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -70,6 +70,20 @@ def shape_functions(a: float) -> tuple[float, float, float, float, float, float]
 
 
 @njit(cache=True)
+def shape_functions_batch(a: np.ndarray, out: np.ndarray) -> None:
+    """:func:`shape_functions` of every ``a[p]`` (1-D) into ``out[:, p]`` (``(6, P)``): the one
+    implementation that the numpy kinematics (``spatial_kinematics.arc_functions``) also use."""
+    for p in range(a.shape[0]):
+        f1, f2, g1, g2, h1, h2 = shape_functions(a[p])
+        out[0, p] = f1
+        out[1, p] = f2
+        out[2, p] = g1
+        out[3, p] = g2
+        out[4, p] = h1
+        out[5, p] = h2
+
+
+@njit(cache=True)
 def section_frames(q: np.ndarray, qd: np.ndarray, tips: np.ndarray, tip_vel: np.ndarray,
                    theta: np.ndarray, theta_dot: np.ndarray,
                    tip_jac: np.ndarray, tip_jac_dot: np.ndarray) -> None:

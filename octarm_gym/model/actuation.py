@@ -32,19 +32,27 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from octarm_gym.model.params import ValueEquality
+
 COS_PSI = np.cos(np.array([0.0, 2.0 * np.pi / 3.0, 4.0 * np.pi / 3.0]))
 
 
-@dataclass(frozen=True)
-class PneumaticParams:
+@dataclass(frozen=True, eq=False)
+class PneumaticParams(ValueEquality):
     """Per-section actuator constants: ``radius`` d [m], ``area`` [m^2]; pressure limit
-    ``p_max`` and bias ``p_bias`` [Pa]; lag ``time_constant`` [s]."""
+    ``p_max`` and bias ``p_bias`` [Pa]; lag ``time_constant`` [s]. Compared by value."""
 
     radius: np.ndarray
     area: np.ndarray
     p_max: float
     p_bias: float
     time_constant: float
+
+    def __post_init__(self) -> None:
+        for name in ("radius", "area"):
+            arr = np.array(getattr(self, name), dtype=float)
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
 
     @classmethod
     def from_dict(cls, data: dict, n_sections: int) -> PneumaticParams:

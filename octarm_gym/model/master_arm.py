@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from octarm_gym.config import check_keys, load_yaml
+from octarm_gym.model.params import ValueEquality
 
 DEFAULT_MASTER_CONFIG = "model/master_arm.yaml"
 _SCALARS = ("l1", "l2", "m1", "m2", "lc1", "lc2", "I1", "I2")
@@ -26,8 +27,8 @@ _POSITIVE = ("l1", "l2", "m1", "m2", "lc1", "lc2")
 _FIELDS = _SCALARS + ("gravity", "damping")
 
 
-@dataclass(frozen=True)
-class MasterArmParams:
+@dataclass(frozen=True, eq=False)
+class MasterArmParams(ValueEquality):
     """Master arm parameters (thesis 5.1: ``l1 = l2 = 0.6`` m; the rest chosen, see YAML).
 
     ``l1, l2`` link lengths [m]; ``m1, m2`` masses [kg]; ``lc1, lc2`` joint-to-centre-of-mass

@@ -34,8 +34,29 @@ def _as_array(name: str, value: Any, n: int | None) -> np.ndarray:
     return arr
 
 
-@dataclass(frozen=True)
-class PlanarParams:
+class ValueEquality:
+    """Value equality and hash for frozen dataclasses over numbers and read-only arrays.
+
+    The generated dataclass ``__eq__`` compares tuples of arrays (ValueError: "truth value of
+    an array is ambiguous") and its ``__hash__`` hashes them (TypeError). Here two instances
+    are equal when every field holds the same numbers, and equal instances hash alike.
+    Subclasses are ``@dataclass(frozen=True, eq=False)`` and keep their arrays read-only.
+    """
+
+    def __eq__(self, other: object) -> bool:
+        if other.__class__ is not self.__class__:
+            return NotImplemented
+        return all(np.array_equal(getattr(self, f.name), getattr(other, f.name))
+                   for f in dataclasses.fields(self))
+
+    def __hash__(self) -> int:
+        # + 0.0 maps -0.0 (equal to 0.0) to 0.0; float so that 3 and 3.0 hash alike
+        return hash(tuple((np.asarray(getattr(self, f.name), dtype=float) + 0.0).tobytes()
+                          for f in dataclasses.fields(self)))
+
+
+@dataclass(frozen=True, eq=False)
+class PlanarParams(ValueEquality):
     """Parameters of an n-section planar PCC arm.
 
     Attributes (per section, shape ``(n,)``): ``mass`` [kg], ``s0`` rest length [m],
@@ -45,6 +66,10 @@ class PlanarParams:
     ``s_max`` [m], ``k_max`` [1/m] (``|k| <= k_max``), generalized-force limits
     ``tau_s_max`` [N] and ``tau_k_max`` [N*m^2]. ``gravity``: the vector ``(gX, gZ)``
     [m/s^2] in the X-Z plane (default zero: the arm lies on a horizontal table).
+
+    Immutable (frozen, read-only arrays) and compared by value: two instances are equal when
+    every field holds the same numbers, and equal instances hash alike, so they can be dict
+    keys or set members.
     """
 
     mass: np.ndarray

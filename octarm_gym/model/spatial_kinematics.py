@@ -8,7 +8,7 @@ section): ``R_0 = I``, ``P_0 = 0``,
 
 with ``th_i = k_i s_i`` and the local arc ``a(s, k) = s [(1 - cos th)/th, 0, sin th/th]``
 (thesis (2.5), (2.7), (2.14)). Everything is exact and finite at ``k = 0`` (series
-branches near ``th = 0``; nothing is divided by ``k``).
+branches near ``th = 0``, shared with the planar kernels; nothing is divided by ``k``).
 
 ``base="upright"``: initial tangent +Z. ``base="inverted"``: the base rotated by pi about
 X (thesis Figure 4.1 right), i.e. ``world = diag(1, -1, -1) @ point``.
@@ -21,61 +21,27 @@ plane, yet the printed X is ``sin th1 sin th2 / k2``). The chain (2.19) is imple
 
 from __future__ import annotations
 
-from math import factorial
-
 import numpy as np
+
+from octarm_gym.model import _pcc_kernels as K
 
 BASES = ("upright", "inverted")
 _BASE_MATRIX = {"upright": np.eye(3), "inverted": np.diag([1.0, -1.0, -1.0])}
 
+
 # ---------------------------------------------------------------- arc functions
-# f1(th) = (1 - cos th)/th, f2(th) = sin th / th and their first two derivatives.
-# Below |th| < _SERIES_TH the Taylor series (in x = th^2, 10 terms, truncation < 1e-25)
-# is used; above it the closed forms lose at most ~eps/th^2 < 5e-16 relative accuracy.
-_SERIES_TH = 0.5
-_NT = 10
-_F1 = [(-1) ** n / factorial(2 * n + 2) for n in range(_NT)]  # f1 = th * P(x)
-_F1D = [(-1) ** n * (2 * n + 1) / factorial(2 * n + 2) for n in range(_NT)]
-_F1DD = [(-1) ** (m + 1) * (2 * m + 3) * (2 * m + 2) / factorial(2 * m + 4) for m in range(_NT)]
-_F2 = [(-1) ** n / factorial(2 * n + 1) for n in range(_NT)]
-_F2D = [(-1) ** (m + 1) * (2 * m + 2) / factorial(2 * m + 3) for m in range(_NT)]
-_F2DD = [(-1) ** (m + 1) * (2 * m + 2) * (2 * m + 1) / factorial(2 * m + 3) for m in range(_NT)]
-
-
-def _poly(coeffs: list[float], x: np.ndarray) -> np.ndarray:
-    out = np.zeros_like(x)
-    for c in reversed(coeffs):
-        out = out * x + c
-    return out
-
-
 def arc_functions(th: np.ndarray, order: int = 0) -> tuple[np.ndarray, ...]:
     """``(f1, f2)`` (order 0), plus ``(f1', f2')`` (order 1) and ``(f1'', f2'')`` (order 2).
 
     ``f1 = (1 - cos th)/th``, ``f2 = sin th / th`` (thesis (2.5), (2.7) times ``k/th``),
-    exact and finite at ``th = 0``.
+    exact and finite at ``th = 0``: the planar kernels' shape functions
+    (:func:`octarm_gym.model._pcc_kernels.shape_functions`, a Taylor series below
+    ``|th| < 0.5``), evaluated elementwise; each output has the shape of ``th``.
     """
     th = np.asarray(th, dtype=float)
-    small = np.abs(th) < _SERIES_TH
-    x = th * th
-    t = np.where(small, 1.0, th)  # safe divisor for the closed forms
-    sn, cs = np.sin(t), np.cos(t)
-    h = 2.0 * np.sin(0.5 * t) ** 2  # 1 - cos th without cancellation
-    out = [
-        np.where(small, th * _poly(_F1, x), h / t),
-        np.where(small, _poly(_F2, x), sn / t),
-    ]
-    if order >= 1:
-        out += [
-            np.where(small, _poly(_F1D, x), (t * sn - h) / t**2),
-            np.where(small, th * _poly(_F2D, x), (t * cs - sn) / t**2),
-        ]
-    if order >= 2:
-        out += [
-            np.where(small, th * _poly(_F1DD, x), cs / t - 2 * sn / t**2 + 2 * h / t**3),
-            np.where(small, _poly(_F2DD, x), -sn / t - 2 * cs / t**2 + 2 * sn / t**3),
-        ]
-    return tuple(out)
+    out = np.empty((6,) + th.shape)
+    K.shape_functions_batch(np.ascontiguousarray(th).reshape(-1), out.reshape(6, -1))
+    return tuple(out[: 2 * (int(order) + 1)])
 
 
 # ---------------------------------------------------------------- input handling

@@ -1,8 +1,12 @@
-"""``octarm reproduce {chapter3, chapter4, chapter5, all} --out DIR [--quick]``.
+"""``octarm reproduce {chapter3, chapter4, chapter5, all} [--out ROOT] [--quick] [--force]``.
 
-Re-runs the thesis's simulation studies (``octarm_gym.apps.reproduce.chapterN.run``), writes their
-PNG figures into ``DIR`` and merges their numbers into ``DIR/summary.json`` (one key per
-chapter; chapters already in an existing summary and not re-run are kept).
+Re-runs the thesis's simulation studies (``octarm_gym.apps.reproduce.chapterN.run``) and
+writes their PNG figures and ``summary.json`` (one key per chapter) into a new timestamped
+run folder under ``--out`` (default ``results/reproduce/``); ``ROOT/latest`` points at the
+newest (:mod:`octarm_gym.apps.run_dirs`). ``--force --out DIR`` writes into ``DIR`` itself,
+e.g. ``results/reproduce/latest``: the chapters re-run replace their figures and their keys of
+``DIR/summary.json``, the other chapters' keys are kept. Without ``--force`` no existing
+``summary.json`` is ever read, merged into or replaced.
 """
 
 from __future__ import annotations
@@ -15,10 +19,12 @@ import time
 from pathlib import Path
 from typing import Any
 
+from octarm_gym.apps.errors import UsageError, user_input
+
 NAME = "reproduce"
 HELP = "re-run the thesis simulation studies and write their figures"
 CHOICES = ("chapter3", "chapter4", "chapter5", "all")
-DEFAULT_OUT = "reproduce_out"
+DEFAULT_OUT = "results/reproduce"
 
 log = logging.getLogger(__name__)
 
@@ -27,10 +33,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("chapter", choices=CHOICES,
                         help="which chapter's studies to re-run ('all': every chapter)")
     parser.add_argument("--out", type=Path, default=Path(DEFAULT_OUT), metavar="DIR",
-                        help=f"output directory for the figures and summary.json "
-                             f"(default: {DEFAULT_OUT}/)")
+                        help="root folder: each run writes into a new timestamped folder of "
+                             f"it, DIR/latest points at the newest (default: {DEFAULT_OUT}/)")
     parser.add_argument("--quick", action="store_true",
                         help="shorter simulations (a smoke test of the figures, not the numbers)")
+    parser.add_argument("--force", action="store_true",
+                        help="write into --out itself (e.g. DIR/latest), replacing the "
+                             "re-run chapters' figures and summary.json entries")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def _chapter_module(chapter: str) -> Any:
@@ -40,38 +50,53 @@ def _chapter_module(chapter: str) -> Any:
     except ModuleNotFoundError as exc:
         if exc.name != name:
             raise
-        raise ValueError(f"the {chapter} reproduction is not available in this build "
+        raise UsageError(f"the {chapter} reproduction is not available in this build "
                          f"(no module {name})") from None
 
 
+def _existing_summary(path: Path) -> dict[str, Any]:
+    """The summary of the run folder ``--force`` writes into (chapters not re-run are kept)."""
+    if not path.exists():
+        return {}
+    try:
+        summary = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise UsageError(f"--force: {path} is not a readable summary ({exc}); move it away "
+                         "or choose another folder") from None
+    if not isinstance(summary, dict):
+        raise UsageError(f"--force: {path} is not a summary (a JSON object of chapters); "
+                         "move it away or choose another folder")
+    return summary
+
+
 def run(args: argparse.Namespace) -> int:
+    from octarm_gym.apps.progress import progress_bar
     from octarm_gym.apps.reproduce import CHAPTERS
     from octarm_gym.apps.reproduce.common import write_json
+    from octarm_gym.apps.run_dirs import reserve_run_dir, update_latest
 
     chapters = list(CHAPTERS) if args.chapter == "all" else [args.chapter]
-    modules = {ch: _chapter_module(ch) for ch in chapters}  # fail before any work
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    with user_input():  # everything checked before any simulation
+        modules = {ch: _chapter_module(ch) for ch in chapters}
+        total = sum(mod.count_episodes() for mod in modules.values())
+        out = reserve_run_dir(args.out, force=args.force)
     summary_path = out / "summary.json"
-    summary: dict[str, Any] = {}
-    if summary_path.is_file():
-        try:
-            summary = json.loads(summary_path.read_text())
-        except (OSError, json.JSONDecodeError):
-            log.warning("ignoring the unreadable %s", summary_path)
-            summary = {}
-        if not isinstance(summary, dict):
-            summary = {}
+    summary = _existing_summary(summary_path) if args.force else {}
     written: dict[str, list[str]] = {}
-    for ch, mod in modules.items():
-        log.info("%s: running%s ...", ch, " (quick)" if args.quick else "")
-        t0 = time.perf_counter()
-        result = mod.run(out, quick=bool(args.quick))
-        log.info("%s: done in %.1f s", ch, time.perf_counter() - t0)
-        summary[ch] = result
-        write_json(summary_path, summary)  # after each chapter: partial results survive
-        figs = result.get("figures") if isinstance(result, dict) else None
-        written[ch] = list(figs) if figs else []
+    with progress_bar(not args.no_progress) as bar:
+        task = bar.add_task("reproduce", total=total)
+        for ch, mod in modules.items():
+            log.info("%s: running%s ...", ch, " (quick)" if args.quick else "")
+            t0 = time.perf_counter()
+            result = mod.run(out, quick=bool(args.quick), progress=lambda what, ch=ch: (
+                bar.update(task, advance=1, description=f"{ch} {what}")))
+            log.info("%s: done in %.1f s", ch, time.perf_counter() - t0)
+            summary[ch] = result
+            write_json(summary_path, summary)  # after each chapter: partial results survive
+            figs = result.get("figures") if isinstance(result, dict) else None
+            written[ch] = list(figs) if figs else []
+    if not args.force:
+        update_latest(out)
     print(f"summary: {summary_path}")
     for ch, figs in written.items():
         if not figs:  # a chapter that does not list its figures: show what is there

@@ -48,7 +48,7 @@ from typing import Any
 
 import numpy as np
 
-TASKS = ("tracking", "self_motion", "teleop")
+from octarm_gym.envs.config import TASKS
 
 
 @dataclass(frozen=True)

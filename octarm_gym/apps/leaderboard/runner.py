@@ -12,12 +12,10 @@ from __future__ import annotations
 
 import copy
 import importlib
-import inspect
 import logging
 import math
 import multiprocessing
 import os
-import random
 import signal
 import traceback
 from collections.abc import Callable, Sequence
@@ -31,6 +29,8 @@ import numpy as np
 from octarm_gym.apps.leaderboard.config import LeaderboardConfig
 from octarm_gym.apps.leaderboard.metrics import TASKS, episode_metrics, error_signal, metric_names
 from octarm_gym.apps.leaderboard.policies import PolicyEntry, PolicyRegistry
+from octarm_gym.apps.progress import progress_bar
+from octarm_gym.apps.rollout import Rollout, rollout, seed_globals
 
 log = logging.getLogger(__name__)
 
@@ -111,29 +111,44 @@ def env_kwargs(cfg: LeaderboardConfig, task: str, scenario: str) -> dict[str, An
             "episode_seconds": cfg.episode_seconds}
 
 
-def _probe_family(env_id: str, kwargs: dict[str, Any], where: str) -> str:
+def _check_policy(entry: PolicyEntry, env: Any, overrides: dict[str, Any], task: str) -> None:
+    """Construct the policy once on ``env``: a bad override is a config error, not a failure."""
+    try:
+        entry.make(env, **copy.deepcopy(overrides))
+    except Exception as exc:  # any reason the policy cannot be made is a config error
+        text = str(exc) if isinstance(exc, ValueError) else f"{type(exc).__name__}: {exc}"
+        raise ValueError(f"policy {entry.name!r} on task {task!r} (overrides {overrides}): "
+                         f"{text}") from None
+
+
+def _probe(env_id: str, kwargs: dict[str, Any], where: str,
+           check: Callable[[str, Any], None] | None = None) -> str:
+    """Make the env once and return its task family; ``check(family, env)`` runs on it."""
     import gymnasium as gym
 
     try:
-        env = gym.make(env_id, **kwargs)
+        env = gym.make(env_id, **copy.deepcopy(kwargs))
     except Exception as exc:  # any reason the env cannot be made is a config error
         raise ValueError(f"{where}: cannot make {env_id!r} with {kwargs}: "
                          f"{type(exc).__name__}: {exc}") from None
     try:
         family = getattr(env.unwrapped, "task", None)
+        if family not in TASKS:
+            raise ValueError(f"{where}: env {env_id!r} has task {family!r}; the leaderboard "
+                             f"knows {list(TASKS)}")
+        if check is not None:
+            check(family, env)
     finally:
         env.close()
-    if family not in TASKS:
-        raise ValueError(f"{where}: env {env_id!r} has task {family!r}; the leaderboard "
-                         f"knows {list(TASKS)}")
     return family
 
 
 def build_plan(cfg: LeaderboardConfig, registry: PolicyRegistry) -> Plan:
-    """All episode specs of a (selected) config; checks every env can be made first.
+    """All episode specs of a (selected) config; checks everything can be made first.
 
-    Raises ValueError (before any episode runs) when a (task, scenario) env cannot be made
-    or a task's ``rank_by`` is not a metric of its family.
+    Raises ValueError (before any episode runs) when a (task, scenario) env cannot be made,
+    a task's ``rank_by`` is not a metric of its family, or a policy cannot be made with its
+    overrides (each applicable policy is constructed once per task).
     """
     ensure_envs_registered()
     families: dict[str, str] = {}
@@ -143,8 +158,16 @@ def build_plan(cfg: LeaderboardConfig, registry: PolicyRegistry) -> Plan:
         probes = [(s, env_kwargs(cfg, task, s)) for s in cfg.scenarios if tc.applies_to(s)]
         if not probes:  # no chosen scenario applies: the family still names the task
             probes = [("(none)", {**tc.kwargs, "episode_seconds": cfg.episode_seconds})]
-        for scenario, kwargs in probes:
-            fam = _probe_family(tc.env_id, kwargs, f"task {task!r}, scenario {scenario!r}")
+
+        def check_policies(family: str, env: Any, task: str = task) -> None:
+            for policy, overrides in cfg.policies.items():
+                entry = registry.get(policy)
+                if entry.applies_to(family):
+                    _check_policy(entry, env, overrides, task)
+
+        for i, (scenario, kwargs) in enumerate(probes):
+            fam = _probe(tc.env_id, kwargs, f"task {task!r}, scenario {scenario!r}",
+                         check_policies if i == 0 else None)
             if families.setdefault(task, fam) != fam:
                 raise ValueError(f"task {task!r}: scenario {scenario!r} changes the task "
                                  f"family from {families[task]!r} to {fam!r}")
@@ -177,11 +200,6 @@ def build_plan(cfg: LeaderboardConfig, registry: PolicyRegistry) -> Plan:
     return Plan(cfg, specs, families, skipped, skipped_scenarios)
 
 
-def _copy_info(info: dict[str, Any]) -> dict[str, Any]:
-    return {k: (np.array(v, copy=True) if isinstance(v, np.ndarray) else v)
-            for k, v in info.items()}
-
-
 def _curve(family: str, infos: list[dict[str, Any]], control_dt: float,
            points: int) -> dict[str, list[float]] | None:
     if not infos:
@@ -192,63 +210,24 @@ def _curve(family: str, infos: list[dict[str, Any]], control_dt: float,
     return {"t": t[idx].tolist(), "error": err[idx].tolist()}
 
 
-def _reset_policy(policy: Any, seed: int) -> None:
-    """``policy.reset(seed=seed)`` if it takes a seed, ``policy.reset()`` if it has one."""
-    reset = getattr(policy, "reset", None)
-    if not callable(reset):
-        return
-    try:
-        params = inspect.signature(reset).parameters
-    except (TypeError, ValueError):  # pragma: no cover - builtins without a signature
-        params = {}
-    if "seed" in params or any(p.kind is p.VAR_KEYWORD for p in params.values()):
-        reset(seed=seed)
-    else:
-        reset()
-
-
 def run_episode(spec: EpisodeSpec) -> EpisodeResult:
-    """Run one episode; exceptions become a failed episode with their text."""
+    """Run one episode (:func:`octarm_gym.apps.rollout.rollout`); exceptions become a failed
+    episode with their text."""
     import gymnasium as gym
 
     ensure_envs_registered()
     # policies that draw from the global generators see the same numbers in every process
-    np.random.seed(spec.seed)
-    random.seed(spec.seed)
-    infos: list[dict[str, Any]] = []
-    rewards: list[float] = []
-    actions: list[np.ndarray] = []
-    terminated = False
+    seed_globals(spec.seed)
+    ro: Rollout | None = None
     error = tb = None
-    control_dt = spec.episode_seconds  # replaced by the env's below
-    action_scale = None
     env = None
     try:
         # copies: in-process, nothing an env or policy mutates leaks into the next episode
         env = gym.make(spec.env_id, **copy.deepcopy(spec.env_kwargs))
-        u = env.unwrapped
-        control_dt = float(u.control_dt)
-        action_scale = np.asarray(u.action_scale, dtype=float)
+        ro = Rollout.for_env(env)
         policy = spec.entry.make(env, **copy.deepcopy(spec.overrides))
-        obs, _ = env.reset(seed=spec.seed)
-        env.action_space.seed(spec.seed)
-        _reset_policy(policy, spec.seed)
-        low, high = env.action_space.low, env.action_space.high
-        max_steps = int(math.ceil(spec.episode_seconds / control_dt)) + 10  # safety cap
-        state = None
-        for step in range(max_steps):
-            action, state = policy.predict(obs, state=state,
-                                           episode_start=np.array([step == 0]),
-                                           deterministic=True)
-            action = np.asarray(action, dtype=env.action_space.dtype).reshape(
-                env.action_space.shape)
-            obs, reward, term, trunc, info = env.step(action)
-            infos.append(_copy_info(info))
-            rewards.append(float(reward))
-            actions.append(np.clip(action, low, high).astype(float))
-            if term or trunc:
-                terminated = bool(term)
-                break
+        max_steps = int(math.ceil(spec.episode_seconds / ro.control_dt)) + 10  # safety cap
+        rollout(env, policy, seed=spec.seed, max_steps=max_steps, record=ro)
     except Exception as exc:
         error = f"{type(exc).__name__}: {exc}"
         tb = traceback.format_exc(limit=20)
@@ -258,26 +237,30 @@ def run_episode(spec: EpisodeSpec) -> EpisodeResult:
                 env.close()
             except Exception:  # pragma: no cover - closing must not hide the result
                 pass
+    if ro is None:  # the env could not be made
+        return _crashed(spec, error, tb)
     try:
-        metrics = episode_metrics(spec.family, infos, rewards,
-                                  np.asarray(actions).reshape(len(actions), -1),
-                                  control_dt, action_scale, terminated, error)
-        curve = _curve(spec.family, infos, control_dt, spec.curve_points)
+        low, high = env.action_space.low, env.action_space.high
+        metrics = episode_metrics(spec.family, ro.infos, ro.reward_list,
+                                  np.clip(ro.actions, low, high), ro.control_dt,
+                                  ro.action_scale, ro.terminated, error)
+        curve = _curve(spec.family, ro.infos, ro.control_dt, spec.curve_points)
     except Exception as exc:  # infos without the keys the metrics need, ...
-        error = error or f"{type(exc).__name__}: {exc}"
-        tb = tb or traceback.format_exc(limit=20)
-        metrics = episode_metrics(spec.family, [], [], np.zeros((0, 1)), 1.0, None,
-                                  terminated, error)
-        metrics["steps"] = len(infos)
-        curve = None
+        result = _crashed(spec, error or f"{type(exc).__name__}: {exc}",
+                          tb or traceback.format_exc(limit=20), ro.terminated)
+        result.metrics["steps"] = ro.steps
+        return result
     return EpisodeResult(spec.order, spec.task, spec.family, spec.scenario, spec.policy,
                          spec.seed_index, spec.seed, metrics, curve, tb)
 
 
-def _crashed(spec: EpisodeSpec, why: str) -> EpisodeResult:
-    metrics = episode_metrics(spec.family, [], [], np.zeros((0, 1)), 1.0, None, False, why)
+def _crashed(spec: EpisodeSpec, why: str, tb: str | None = None,
+             terminated: bool = False) -> EpisodeResult:
+    """A failed episode without steps' metrics, its reason ``why``."""
+    metrics = episode_metrics(spec.family, [], [], np.zeros((0, 1)), 1.0, None, terminated,
+                              why)
     return EpisodeResult(spec.order, spec.task, spec.family, spec.scenario, spec.policy,
-                         spec.seed_index, spec.seed, metrics, None, None)
+                         spec.seed_index, spec.seed, metrics, None, tb)
 
 
 def _worker_init() -> None:
@@ -303,23 +286,12 @@ def run_episodes(specs: Sequence[EpisodeSpec], workers: int = 1, progress: bool 
     Returns the results sorted by spec, and whether Ctrl-C stopped the run early (then only
     the finished episodes are returned).
     """
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
-
     if workers < 1:
         raise ValueError(f"--workers must be >= 1, got {workers}")
     specs = sorted(specs, key=lambda s: s.order)
     results: list[EpisodeResult] = []
     interrupted = False
-    bar = Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
-                   TimeElapsedColumn(), TextColumn("eta"), TimeRemainingColumn(),
-                   console=console, disable=not progress, transient=False)
+    bar = progress_bar(progress, console)
 
     def done(res: EpisodeResult) -> None:
         results.append(res)

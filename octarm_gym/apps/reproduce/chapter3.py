@@ -34,17 +34,16 @@ from typing import Any
 
 import numpy as np
 
-from octarm_gym.config import check_exact_keys, check_keys, load_yaml
 from octarm_gym.apps.reproduce.common import (
     PLANAR_DOF_LABELS,
     PLANAR_ERROR_UNITS,
     PLANAR_FORCE_UNITS,
-    Rollout,
     new_figure,
     plot_dof_grid,
-    rollout,
     save_figure,
 )
+from octarm_gym.apps.rollout import Rollout, rollout
+from octarm_gym.config import check_exact_keys, check_keys, load_yaml
 
 log = logging.getLogger(__name__)
 
@@ -68,7 +67,7 @@ LABEL_TEXT = {
     "smc_printed": "sliding mode, printed (3.9) form",
 }
 
-__all__ = ["run", "load_study", "run_case", "make_env"]
+__all__ = ["run", "load_study", "run_case", "make_env", "count_episodes"]
 
 
 # ---------------------------------------------------------------------------- config
@@ -83,6 +82,12 @@ def load_study(path: str | Path = CONFIG) -> dict[str, Any]:
         if "baseline" not in c:
             raise ValueError(f"{path}: controllers.{name} needs a 'baseline'")
     return cfg
+
+
+def count_episodes(config: str | Path = CONFIG) -> int:
+    """Episodes :func:`run` runs: every scenario x controller."""
+    cfg = load_study(config)
+    return len(cfg["scenarios"]) * len(cfg["controllers"])
 
 
 def _scenario_text(cfg: dict[str, Any], sc: dict[str, Any]) -> str:
@@ -120,8 +125,8 @@ def run_case(cfg: dict[str, Any], scenario: dict[str, Any], controller: dict[str
              seconds: float, env_factory: Callable[..., Any] = make_env
              ) -> tuple[Rollout, dict[str, Any]]:
     """One closed-loop episode and its numbers."""
-    from octarm_gym.baselines import make_baseline
     from octarm_gym.apps.leaderboard.metrics import episode_metrics
+    from octarm_gym.baselines import make_baseline
 
     env = env_factory(cfg, scenario, seconds)
     try:
@@ -249,7 +254,8 @@ def _compare(runs: dict[str, dict[str, Any]], smc: str, pd: str) -> dict[str, An
 
 # ---------------------------------------------------------------------------- entry point
 def run(out_dir: Path, quick: bool = False, config: str | Path = CONFIG,
-        env_factory: Callable[..., Any] = make_env) -> dict[str, Any]:
+        env_factory: Callable[..., Any] = make_env,
+        progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Run every scenario x controller of the study, write the figures, return the numbers.
 
     Args:
@@ -257,6 +263,7 @@ def run(out_dir: Path, quick: bool = False, config: str | Path = CONFIG,
         quick: the short durations (``quick_seconds``) of the config.
         config: the study config (path or packaged name).
         env_factory: ``(cfg, scenario, seconds) -> env``; the default makes the Gymnasium env.
+        progress: called with ``"<scenario>/<controller>"`` after each episode.
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -277,6 +284,8 @@ def run(out_dir: Path, quick: bool = False, config: str | Path = CONFIG,
                      f", FAILED: {m['failure_reason']}" if m["failed"] else "")
             figures += _case_figures(out_dir, cfg, sname, sc, label, ro)
             rollouts[label] = ro
+            if progress is not None:
+                progress(f"{sname}/{label}")
         figures.append(_comparison_figure(out_dir, cfg, sname, sc, rollouts))
     figures.append(_summary_figure(out_dir, cfg, runs))
     comparison: dict[str, Any] = {}

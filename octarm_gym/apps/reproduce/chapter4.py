@@ -25,13 +25,15 @@ toward the goal at the start and the end, and the initial configuration.
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from octarm_gym.apps.reproduce.common import new_figure, save_figure
+from octarm_gym.apps.rollout import Rollout, rollout
 from octarm_gym.config import check_exact_keys, check_keys, load_yaml
-from octarm_gym.apps.reproduce.common import Rollout, new_figure, rollout, save_figure
 
 log = logging.getLogger(__name__)
 
@@ -45,7 +47,8 @@ THESIS_FIGURE = {"cc": "4.4", "cl": "4.5", "co": "4.6", "general": "4.7"}
 # clockwise from the top left on a 2 x 3 grid (thesis: "clockwise starting from the top left")
 CLOCKWISE_2x3 = ((0, 0), (0, 1), (0, 2), (1, 2), (1, 1), (1, 0))
 
-__all__ = ["run", "load_study", "make_env", "solve_initial_configuration", "run_case"]
+__all__ = ["run", "load_study", "make_env", "solve_initial_configuration", "run_case",
+           "count_episodes"]
 
 
 # ---------------------------------------------------------------------------- config
@@ -66,21 +69,10 @@ def load_study(path: str | Path = CONFIG) -> dict[str, Any]:
     return cfg
 
 
-class _ResetWith:
-    """Wrapper that passes fixed ``options`` to every ``reset`` (the case's initial ``q``)."""
-
-    def __init__(self, env: Any, options: dict[str, Any]) -> None:
-        self.env, self.options = env, options
-        self.unwrapped = env.unwrapped
-
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        return self.env.reset(seed=seed, options={**self.options, **(options or {})})
-
-    def step(self, action: np.ndarray):
-        return self.env.step(action)
-
-    def close(self) -> None:
-        self.env.close()
+def count_episodes(config: str | Path = CONFIG) -> int:
+    """Episodes :func:`run` runs: every case, twice with ``compare_first_order``."""
+    cfg = load_study(config)
+    return len(cfg["cases"]) * (2 if cfg["compare_first_order"] else 1)
 
 
 def make_env(cfg: dict[str, Any], case: dict[str, Any], seconds: float) -> Any:
@@ -140,7 +132,7 @@ def run_case(cfg: dict[str, Any], name: str, case: dict[str, Any], seconds: floa
         if corrector_iterations is not None:
             overrides["corrector_iterations"] = int(corrector_iterations)
         policy = make_baseline(cfg["baseline"], env, **overrides)
-        ro = rollout(_ResetWith(env, {"q": q0}), policy, seed=int(cfg["seed"]))
+        ro = rollout(env, policy, seed=int(cfg["seed"]), options={"q": q0})
     finally:
         env.close()
     sl = u.obs_slices
@@ -272,8 +264,11 @@ def _variables_figure(path: Path, rollouts: dict[str, Rollout], numbers: dict[st
 
 
 # ---------------------------------------------------------------------------- entry point
-def run(out_dir: Path, quick: bool = False, config: str | Path = CONFIG) -> dict[str, Any]:
-    """Run every self-motion case, write the time-lapse figures, return the numbers."""
+def run(out_dir: Path, quick: bool = False, config: str | Path = CONFIG,
+        progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Run every self-motion case, write the time-lapse figures, return the numbers.
+
+    ``progress`` is called with the case's name after each episode."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     cfg = load_study(config)
@@ -283,9 +278,13 @@ def run(out_dir: Path, quick: bool = False, config: str | Path = CONFIG) -> dict
     for name, case in cfg["cases"].items():
         seconds = float(case["quick_seconds"] if quick else case["seconds"])
         ro, numbers = run_case(cfg, name, case, seconds)
+        if progress is not None:
+            progress(name)
         if cfg["compare_first_order"]:
             _, plain = run_case(cfg, name, case, seconds, corrector_iterations=0)
             numbers["max_tip_drift_first_order_m"] = plain["max_tip_drift_m"]
+            if progress is not None:
+                progress(f"{name} (first order)")
         log.info("%s (%s): max tip drift %.3g m, shape error %.3g -> %.3g%s", name,
                  case["mode"], numbers["max_tip_drift_m"], numbers["shape_error_initial"],
                  numbers["shape_error_final"],

@@ -25,20 +25,20 @@ decay-rate fits against the predicted poles.
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from octarm_gym.config import check_exact_keys, check_keys, load_yaml
 from octarm_gym.apps.reproduce.common import (
     PLANAR_FORCE_UNITS,
-    Rollout,
     new_figure,
     plot_dof_grid,
-    rollout,
     save_figure,
 )
+from octarm_gym.apps.rollout import Rollout, rollout
+from octarm_gym.config import check_exact_keys, check_keys, load_yaml
 
 log = logging.getLogger(__name__)
 
@@ -48,7 +48,7 @@ TOP_KEYS = {"env_id", "trajectory", "control_hz", "seed", "baseline", "final_win
 RUN_KEYS = {"noise_snr_db", "overrides", "seconds", "quick_seconds"}
 AXES = ("X", "Z")
 
-__all__ = ["run", "load_study", "make_env", "run_case", "decay_fits"]
+__all__ = ["run", "load_study", "make_env", "run_case", "decay_fits", "count_episodes"]
 
 
 # ---------------------------------------------------------------------------- config
@@ -70,7 +70,8 @@ def make_env(cfg: dict[str, Any], spec: dict[str, Any], seconds: float) -> Any:
     import gymnasium as gym  # the ids are registered on `import octarm_gym`
 
     return gym.make(cfg["env_id"], trajectory=cfg["trajectory"], control_hz=cfg["control_hz"],
-                    episode_seconds=float(seconds), noise_snr_db=spec["noise_snr_db"])
+                    episode_seconds=float(seconds), noise_snr_db=spec["noise_snr_db"],
+                    init="thesis")
 
 
 # ---------------------------------------------------------------------------- numbers
@@ -81,8 +82,8 @@ def _axes(v: np.ndarray) -> dict[str, float]:
 def run_case(cfg: dict[str, Any], spec: dict[str, Any], seconds: float
              ) -> tuple[Rollout, dict[str, Any]]:
     """One closed-loop episode and its numbers."""
-    from octarm_gym.baselines import make_baseline
     from octarm_gym.apps.leaderboard.metrics import episode_metrics
+    from octarm_gym.baselines import make_baseline
 
     env = make_env(cfg, spec, seconds)
     try:
@@ -234,7 +235,13 @@ def _decay_figure(path: Path, ro: Rollout, fits: dict[str, Any]) -> None:
 
 
 # ---------------------------------------------------------------------------- entry point
-def run(out_dir: Path, quick: bool = False, config: str | Path = CONFIG) -> dict[str, Any]:
+def count_episodes(config: str | Path = CONFIG) -> int:
+    """Episodes :func:`run` runs: one per run of the config."""
+    return len(load_study(config)["runs"])
+
+
+def run(out_dir: Path, quick: bool = False, config: str | Path = CONFIG,
+        progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Run the teleoperation studies, write Figures 5.1-5.4 (and two more), return the numbers."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -245,6 +252,8 @@ def run(out_dir: Path, quick: bool = False, config: str | Path = CONFIG) -> dict
         seconds = float(spec["quick_seconds"] if quick else spec["seconds"])
         ro, numbers = run_case(cfg, spec, seconds)
         rollouts[name], runs[name] = ro, numbers
+        if progress is not None:
+            progress(name)
         log.info("%s: rms e2 %s m, min beta %.3f%s", name, numbers["rms_e2"],
                  numbers["min_beta"], f", TERMINATED: {numbers['termination_reason']}"
                  if numbers["termination_reason"] else "")

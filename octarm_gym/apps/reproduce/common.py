@@ -1,4 +1,5 @@
-"""Helpers shared by the chapter reproductions: rollouts, figures, atomic writes.
+"""Helpers shared by the chapter reproductions: figures, atomic writes (and, re-exported, the
+one rollout of the applications, :mod:`octarm_gym.apps.rollout`).
 
 Figures are drawn on :class:`matplotlib.figure.Figure` with the Agg canvas (no pyplot, no
 global backend switch, no display needed). Every file is written atomically: to a temporary
@@ -10,12 +11,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from octarm_gym.apps.rollout import Rollout, rollout
 from octarm_gym.files import atomic_write, to_jsonable, write_json
 
 __all__ = [
@@ -80,61 +81,3 @@ def plot_dof_grid(path: str | Path, t: np.ndarray, series: Mapping[str, np.ndarr
         axes[0, 0].legend(fontsize=8, loc="best")
     fig.suptitle(title, fontsize=11)
     return save_figure(fig, path)
-
-
-# ---------------------------------------------------------------------------- rollouts
-@dataclass
-class Rollout:
-    """One closed-loop episode: ``obs`` ``(T+1, obs_dim)`` (with the reset observation),
-    ``actions`` ``(T, n_a)``, ``rewards`` ``(T,)``, ``infos`` (T dicts), ``t`` ``(T,)`` the
-    time after each step, ``terminated``, and the policy's ``saturation_rate``."""
-
-    obs: np.ndarray
-    actions: np.ndarray
-    rewards: np.ndarray
-    infos: list[dict[str, Any]]
-    t: np.ndarray
-    terminated: bool
-    truncated: bool
-    control_dt: float
-    action_scale: np.ndarray
-    policy_saturation_rate: float = math.nan
-    extra: dict[str, Any] = field(default_factory=dict)
-
-    def stack(self, key: str) -> np.ndarray:
-        """``info[key]`` of every step as an array ``(T, ...)``."""
-        return np.asarray([info[key] for info in self.infos], dtype=float)
-
-
-def _copy(v: Any) -> Any:
-    return np.array(v, copy=True) if isinstance(v, np.ndarray) else v
-
-
-def rollout(env: Any, policy: Any, seed: int | None = 0, max_steps: int | None = None
-            ) -> Rollout:
-    """Run ``policy`` on ``env`` from ``env.reset(seed=seed)`` until it terminates or
-    truncates (or ``max_steps``); the policy sees only the observations."""
-    u = env.unwrapped
-    obs, _ = env.reset(seed=seed)
-    if hasattr(policy, "reset"):
-        policy.reset()
-    obs_list = [np.array(obs, dtype=float, copy=True)]
-    actions, rewards, infos = [], [], []
-    terminated = truncated = False
-    step = 0
-    while max_steps is None or step < max_steps:
-        action, _ = policy.predict(obs, deterministic=True)
-        obs, reward, terminated, truncated, info = env.step(action)
-        obs_list.append(np.array(obs, dtype=float, copy=True))
-        actions.append(np.array(action, dtype=float, copy=True))
-        rewards.append(float(reward))
-        infos.append({k: _copy(v) for k, v in info.items()})
-        step += 1
-        if terminated or truncated:
-            break
-    t = np.array([float(info.get("time", (i + 1) * u.control_dt))
-                  for i, info in enumerate(infos)])
-    return Rollout(np.asarray(obs_list), np.asarray(actions).reshape(len(actions), -1),
-                   np.asarray(rewards), infos, t, bool(terminated), bool(truncated),
-                   float(u.control_dt), np.asarray(u.action_scale, dtype=float),
-                   float(getattr(policy, "saturation_rate", math.nan)))

@@ -1,0 +1,646 @@
+"""Agent configs (``configs/agents/*.yml``): rl-zoo3's hyperparameter format, validated on load.
+
+One file per (algorithm, task). The block under the env id is exactly what rl-zoo3 reads
+(``python -m rl_zoo3.train --gym-packages octarm_gym --env <id> --algo <algo> --conf-file
+<file>``): ``n_envs``, ``n_timesteps``, ``policy``, ``normalize``, ``policy_kwargs``,
+``env_kwargs``, ``env_wrapper`` (the residual option), ``noise_type``/``noise_std`` and the
+algorithm's own constructor arguments. The ``octarm`` block (rl-zoo3 ignores keys that are not
+env ids) holds what ``octarm train`` needs besides: the algorithm, seed, checkpoint and
+evaluation intervals, the leaderboard task the agent is evaluated on::
+
+    OctArm/ConfigTracking-v0:
+      n_envs: 16
+      n_timesteps: !!float 5e5
+      policy: MlpPolicy
+      normalize: true
+      learning_rate: lin_3e-4            # rl-zoo3's linear schedule
+      policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-1.0)"
+      env_kwargs: {trajectory: sines}
+      env_wrapper:                       # optional: residual to a baseline
+        - octarm_gym.agents.residual_env.ResidualAction:
+            residual_to: computed_torque_pd
+            residual_scale: 0.2
+    octarm:
+      algo: ppo
+      eval_task: tracking_sines
+
+Validation happens before anything is built: an unknown key, a value of the wrong type, an
+unknown algorithm, policy, wrapper or baseline raises a ValueError naming the key and the
+allowed values. rl-zoo3's Python strings (``"dict(...)"``, ``nn.ReLU``) are parsed as
+literals, never evaluated.
+"""
+
+from __future__ import annotations
+
+import ast
+import copy
+import importlib
+import inspect
+import math
+import types
+import typing
+from collections.abc import Callable as CallableABC
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from octarm_gym.agents.residual import RESIDUAL_WRAPPER, ResidualSpec
+from octarm_gym.config import check_keys, config_path
+
+__all__ = [
+    "ALGOS", "OFF_POLICY", "RUN_DEFAULTS", "AgentConfig", "load_agent_config", "parse_agent_config",
+    "apply_overrides", "agent_config_names", "env_family",
+]
+
+# algorithm name -> "module:Class" (stable-baselines3; continuous actions only)
+ALGOS: dict[str, str] = {
+    "ppo": "stable_baselines3:PPO",
+    "a2c": "stable_baselines3:A2C",
+    "sac": "stable_baselines3:SAC",
+    "td3": "stable_baselines3:TD3",
+    "ddpg": "stable_baselines3:DDPG",
+}
+OFF_POLICY = ("sac", "td3", "ddpg")
+# the policy class of each algorithm (policy_kwargs are checked against its constructor)
+POLICY_CLASSES: dict[str, str] = {
+    "ppo": "stable_baselines3.common.policies:ActorCriticPolicy",
+    "a2c": "stable_baselines3.common.policies:ActorCriticPolicy",
+    "sac": "stable_baselines3.sac.policies:SACPolicy",
+    "td3": "stable_baselines3.td3.policies:TD3Policy",
+    "ddpg": "stable_baselines3.td3.policies:TD3Policy",
+}
+POLICIES = ("MlpPolicy",)
+# rl-zoo3 keys handled here (not passed to the algorithm's constructor)
+ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "policy_kwargs", "env_kwargs",
+            "env_wrapper", "noise_type", "noise_std")
+NOISE_TYPES = ("normal", "ornstein-uhlenbeck")
+# constructor arguments set by the runner, not by a config
+RUNNER_ARGS = ("self", "policy", "env", "tensorboard_log", "verbose", "seed", "device",
+               "_init_setup_model", "action_noise", "rollout_buffer_class",
+               "replay_buffer_class", "stats_window_size")
+POLICY_ARGS_SKIPPED = ("self", "observation_space", "action_space", "lr_schedule",
+                       "features_extractor_class", "optimizer_class")
+SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf")
+NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "epsilon", "gamma")
+ACTIVATIONS = ("ReLU", "Tanh", "ELU", "LeakyReLU", "SiLU", "GELU", "Sigmoid", "Softplus")
+
+RUN_SECTION = "octarm"
+# the octarm block: key -> default (None: no default / optional)
+RUN_DEFAULTS: dict[str, Any] = {
+    "algo": None,                 # required: one of ALGOS
+    "seed": 0,                    # vec env and model seed (octarm train --seed overrides)
+    "device": "cpu",
+    "torch_threads": 1,           # torch.set_num_threads during training
+    "checkpoint_freq": 50_000,    # env steps between checkpoints (a kill loses at most this)
+    "keep_checkpoints": 2,        # checkpoints kept (the newest)
+    "eval_freq": 50_000,          # env steps between evaluations (0: none)
+    "eval_episodes": 5,           # leaderboard seeds per evaluation
+    "eval_task": None,            # leaderboard task (configs/leaderboard.yaml) to evaluate on
+    "eval_scenario": "nominal",
+    "eval_episode_seconds": None,  # None: the leaderboard's episode_seconds
+    "log_interval": None,         # SB3 learn(log_interval): None = the algorithm's default
+    "tensorboard": True,          # TensorBoard logs under <run>/tb (needs the tensorboard package)
+    "description": "",
+}
+RUN_TYPES: dict[str, tuple[type, ...]] = {
+    "algo": (str,), "seed": (int,), "device": (str,), "torch_threads": (int,),
+    "checkpoint_freq": (int,), "keep_checkpoints": (int,), "eval_freq": (int,),
+    "eval_episodes": (int,), "eval_task": (str, type(None)), "eval_scenario": (str,),
+    "eval_episode_seconds": (int, float, type(None)), "log_interval": (int, type(None)),
+    "tensorboard": (bool,), "description": (str,),
+}
+# env id -> task family (the vec env's cores carry it; repeated here to stay torch-free)
+ENV_FAMILIES = {"OctArm/ConfigTracking-v0": "tracking", "OctArm/SelfMotion-v0": "self_motion",
+                "OctArm/Teleop-v0": "teleop"}
+
+
+def env_family(env_id: str) -> str:
+    """The task family of an OctArm env id (ValueError listing the ids otherwise)."""
+    try:
+        return ENV_FAMILIES[env_id]
+    except KeyError:
+        raise ValueError(f"unknown env id {env_id!r}; valid ids are {list(ENV_FAMILIES)}") from None
+
+
+# ------------------------------------------------------------------ Python-literal strings
+def parse_literal(text: str, where: str) -> Any:
+    """rl-zoo3's Python strings as data: ``dict(a=1)``, ``{...}``, lists, numbers, strings,
+    True/False/None and ``nn.<activation>`` (kept as the string ``"nn.ReLU"``). Anything else
+    (calls, names, expressions) raises a ValueError: a config is never evaluated."""
+    try:
+        tree = ast.parse(text.strip(), mode="eval")
+    except SyntaxError as exc:
+        raise ValueError(f"{where}: cannot parse {text!r} ({exc.msg})") from None
+
+    def ev(node: ast.AST) -> Any:
+        if isinstance(node, ast.Constant):
+            return node.value
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+            v = ev(node.operand)
+            if isinstance(v, (int, float)) and not isinstance(v, bool):
+                return -v if isinstance(node.op, ast.USub) else v
+        if isinstance(node, (ast.List, ast.Tuple)):
+            return [ev(e) for e in node.elts]
+        if isinstance(node, ast.Dict) and all(k is not None for k in node.keys):
+            return {ev(k): ev(v) for k, v in zip(node.keys, node.values)}
+        if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
+                and node.func.id == "dict" and not node.args
+                and all(kw.arg is not None for kw in node.keywords)):
+            return {kw.arg: ev(kw.value) for kw in node.keywords}
+        if isinstance(node, ast.Attribute) and node.attr in ACTIVATIONS:
+            prefix = ast.unparse(node.value)
+            if prefix in ("nn", "th.nn", "torch.nn"):
+                return f"nn.{node.attr}"
+        raise ValueError(f"{where}: {ast.unparse(node)!r} is not allowed in {text!r}; use "
+                         f"literals, dict(...) and nn.<{'|'.join(ACTIVATIONS)}>")
+
+    return ev(tree.body)
+
+
+def activation_class(name: Any, where: str) -> type:
+    """``"nn.ReLU"`` (or ``"ReLU"``) -> ``torch.nn.ReLU``."""
+    short = name.removeprefix("nn.") if isinstance(name, str) else None
+    if short not in ACTIVATIONS:
+        raise ValueError(f"{where}: unknown activation {name!r}; valid ones are "
+                         f"{['nn.' + a for a in ACTIVATIONS]}")
+    import torch.nn as nn
+
+    return getattr(nn, short)
+
+
+# ------------------------------------------------------------------ type checks
+def _type_text(ann: Any) -> str:
+    if ann is inspect.Parameter.empty:
+        return "any"
+    if ann is type(None):
+        return "null"
+    origin = typing.get_origin(ann)
+    if origin in (typing.Union, types.UnionType):
+        return " | ".join(_type_text(a) for a in typing.get_args(ann))
+    if origin is tuple:
+        return "[" + ", ".join(_type_text(a) for a in typing.get_args(ann)) + "]"
+    if origin in (dict, Mapping) or ann is dict:
+        return "mapping"
+    if origin is list:
+        return "list"
+    if origin is CallableABC:
+        return "'lin_<number>'"
+    return getattr(ann, "__name__", str(ann))
+
+
+def _matches(value: Any, ann: Any) -> bool:
+    if ann is inspect.Parameter.empty or ann is Any:
+        return True
+    if ann is type(None) or ann is None:
+        return value is None
+    origin = typing.get_origin(ann)
+    if origin in (typing.Union, types.UnionType):
+        return any(_matches(value, a) for a in typing.get_args(ann))
+    if origin is tuple:
+        args = typing.get_args(ann)
+        return (isinstance(value, (list, tuple)) and len(value) == len(args)
+                and all(_matches(v, a) for v, a in zip(value, args)))
+    if origin in (dict, Mapping) or ann is dict:
+        return isinstance(value, Mapping)
+    if origin is list:
+        (arg,) = typing.get_args(ann) or (Any,)
+        return isinstance(value, list) and all(_matches(v, arg) for v in value)
+    if origin is CallableABC:  # schedules: rl-zoo3's "lin_<x>" strings
+        return isinstance(value, str) and _is_schedule(value)
+    if ann is bool:
+        return isinstance(value, bool)
+    if ann is int:
+        return isinstance(value, int) and not isinstance(value, bool)
+    if ann is float:
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    if ann is str:
+        return isinstance(value, str)
+    return False  # classes, devices, noise objects: not settable from a config
+
+
+def _is_schedule(value: str) -> bool:
+    kind, _, number = value.partition("_")
+    if kind != "lin":
+        return False
+    try:
+        float(number)
+    except ValueError:
+        return False
+    return True
+
+
+def _algo_parameters(algo: str) -> dict[str, inspect.Parameter]:
+    cls = _import(ALGOS[algo])
+    params = dict(inspect.signature(cls.__init__).parameters)
+    return {k: p for k, p in params.items() if k not in RUNNER_ARGS and k not in ZOO_KEYS}
+
+
+def _policy_parameters(algo: str) -> dict[str, inspect.Parameter]:
+    cls = _import(POLICY_CLASSES[algo])
+    params = dict(inspect.signature(cls.__init__).parameters)
+    return {k: p for k, p in params.items() if k not in POLICY_ARGS_SKIPPED}
+
+
+def _import(target: str) -> Any:
+    module, _, attr = target.partition(":")
+    return getattr(importlib.import_module(module), attr)
+
+
+def _check_value(name: str, value: Any, param: inspect.Parameter, where: str) -> None:
+    if not _matches(value, param.annotation):
+        raise ValueError(f"{where}.{name} must be {_type_text(param.annotation)}, "
+                         f"got {value!r}")
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ValueError(f"{where}.{name} must be finite, got {value!r}")
+
+
+def _int_like(value: Any, where: str, minimum: int = 1) -> int:
+    """An int, or a float with an integer value (YAML's ``!!float 5e5``), >= ``minimum``."""
+    if isinstance(value, float) and value.is_integer():
+        value = int(value)
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ValueError(f"{where} must be an integer >= {minimum}, got {value!r}")
+    return value
+
+
+# ------------------------------------------------------------------ the config
+@dataclass(frozen=True)
+class AgentConfig:
+    """A validated agent config: the rl-zoo3 block of ``env_id`` and the ``octarm`` block.
+
+    ``hyperparams`` and ``run`` are plain data as written in the file (the runner's defaults
+    filled into ``run``), so :meth:`to_dict` writes a file that loads to an equal config and
+    that rl-zoo3 reads unchanged.
+    """
+
+    env_id: str
+    hyperparams: dict[str, Any]
+    run: dict[str, Any]
+    name: str = "agent"
+    source: str = ""
+
+    # ---------------------------------------------------------------- views
+    @property
+    def algo(self) -> str:
+        return self.run["algo"]
+
+    @property
+    def family(self) -> str:
+        return env_family(self.env_id)
+
+    @property
+    def off_policy(self) -> bool:
+        return self.algo in OFF_POLICY
+
+    @property
+    def n_envs(self) -> int:
+        return int(self.hyperparams.get("n_envs", 1))
+
+    @property
+    def n_timesteps(self) -> int:
+        return _int_like(self.hyperparams["n_timesteps"], "n_timesteps")
+
+    @property
+    def seed(self) -> int:
+        return int(self.run["seed"])
+
+    @property
+    def env_kwargs(self) -> dict[str, Any]:
+        return copy.deepcopy(dict(self.hyperparams.get("env_kwargs") or {}))
+
+    @property
+    def residual(self) -> ResidualSpec | None:
+        for name, kwargs in _wrappers(self.hyperparams.get("env_wrapper")):
+            if name == RESIDUAL_WRAPPER:
+                return ResidualSpec(str(kwargs["residual_to"]), float(kwargs["residual_scale"]))
+        return None
+
+    @property
+    def normalize_kwargs(self) -> dict[str, Any] | None:
+        """VecNormalize kwargs, or None without normalization (rl-zoo3's reading of
+        ``normalize``: true, a mapping, or a ``dict(...)`` string; ``gamma`` of the algorithm)."""
+        norm = self.hyperparams.get("normalize", False)
+        if isinstance(norm, str):
+            norm = parse_literal(norm, "normalize")
+        if norm is False or norm is None:
+            return None
+        kwargs = {} if norm is True else dict(norm)
+        if "gamma" in self.hyperparams:
+            kwargs["gamma"] = self.hyperparams["gamma"]
+        return kwargs
+
+    def policy_kwargs(self) -> dict[str, Any]:
+        """``policy_kwargs`` for SB3 (activation names resolved to torch classes)."""
+        pk = self.hyperparams.get("policy_kwargs") or {}
+        if isinstance(pk, str):
+            pk = parse_literal(pk, "policy_kwargs")
+        pk = copy.deepcopy(dict(pk))
+        if "activation_fn" in pk:
+            pk["activation_fn"] = activation_class(pk["activation_fn"], "policy_kwargs")
+        return pk
+
+    def algo_kwargs(self) -> dict[str, Any]:
+        """The algorithm's constructor kwargs (without policy, env, seed, device, logging)."""
+        from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+        from stable_baselines3.common.utils import LinearSchedule
+
+        out: dict[str, Any] = {}
+        for key, value in self.hyperparams.items():
+            if key in ZOO_KEYS:
+                continue
+            if key in SCHEDULE_KEYS and isinstance(value, str):
+                value = LinearSchedule(float(value.partition("_")[2]), 0.0, 1.0)
+            elif key == "train_freq" and isinstance(value, list):
+                value = tuple(value)
+            out[key] = copy.deepcopy(value)
+        pk = self.policy_kwargs()
+        if pk:
+            out["policy_kwargs"] = pk
+        noise = self.hyperparams.get("noise_type")
+        if noise is not None:
+            import numpy as np
+
+            from octarm_gym.agents.vec_env import CORES
+
+            n = CORES[self.env_id](1, self.env_kwargs).action_dim
+            cls = NormalActionNoise if noise == "normal" else OrnsteinUhlenbeckActionNoise
+            out["action_noise"] = cls(np.zeros(n), float(self.hyperparams["noise_std"]) * np.ones(n))
+        return out
+
+    def algo_class(self) -> type:
+        return _import(ALGOS[self.algo])
+
+    # ---------------------------------------------------------------- data
+    def to_dict(self) -> dict[str, Any]:
+        """The config as the YAML mapping it was read from (defaults filled in ``octarm``)."""
+        return {self.env_id: copy.deepcopy(self.hyperparams), RUN_SECTION: copy.deepcopy(self.run)}
+
+    def to_yaml(self) -> str:
+        return yaml.safe_dump(self.to_dict(), sort_keys=False, default_flow_style=None)
+
+    def differences(self, other: AgentConfig, ignore: Sequence[str] = ()) -> list[str]:
+        """The dotted keys whose values differ between two configs (``ignore`` left out)."""
+        a, b = _flatten(self.to_dict()), _flatten(other.to_dict())
+        keys = sorted(set(a) | set(b))
+        return [k for k in keys if a.get(k) != b.get(k)
+                and not any(k == i or k.endswith("." + i) for i in ignore)]
+
+
+def _flatten(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in data.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, Mapping) and v:
+            out.update(_flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def _wrappers(value: Any) -> list[tuple[str, dict[str, Any]]]:
+    """rl-zoo3's ``env_wrapper``: a name, ``{name: kwargs}``, or a list of those."""
+    if value is None:
+        return []
+    items = value if isinstance(value, list) else [value]
+    out = []
+    for item in items:
+        if isinstance(item, str):
+            out.append((item, {}))
+        elif isinstance(item, Mapping) and len(item) == 1:
+            (name, kwargs), = item.items()
+            out.append((str(name), dict(kwargs or {})))
+        else:
+            raise ValueError(f"env_wrapper: each entry must be a wrapper name or "
+                             f"{{name: {{kwargs}}}}, got {item!r}")
+    return out
+
+
+def _check_residual(value: Any, family: str, where: str) -> None:
+    from octarm_gym.baselines.registry import BASELINES, baseline_tasks
+
+    wrappers = _wrappers(value)
+    for name, kwargs in wrappers:
+        if name != RESIDUAL_WRAPPER:
+            raise ValueError(f"{where}.env_wrapper: unknown wrapper {name!r}; the allowed "
+                             f"wrapper is {RESIDUAL_WRAPPER!r}")
+        w = f"{where}.env_wrapper.{name}"
+        check_keys(kwargs, {"residual_to", "residual_scale"}, w)
+        for key in ("residual_to", "residual_scale"):
+            if key not in kwargs:
+                raise ValueError(f"{w}: missing key {key!r}")
+        base = kwargs["residual_to"]
+        usable = [b for b in BASELINES if family in baseline_tasks(b)]
+        if base not in usable:
+            raise ValueError(f"{w}.residual_to: {base!r} is not a baseline of the "
+                             f"{family!r} task; valid ones are {usable}")
+        scale = kwargs["residual_scale"]
+        if (isinstance(scale, bool) or not isinstance(scale, (int, float))
+                or not (math.isfinite(scale) and scale > 0)):
+            raise ValueError(f"{w}.residual_scale must be a number > 0, got {scale!r}")
+    if len(wrappers) > 1:
+        raise ValueError(f"{where}.env_wrapper: at most one residual wrapper, got {len(wrappers)}")
+
+
+def _check_hyperparams(hp: dict[str, Any], algo: str, family: str, where: str) -> None:
+    params = _algo_parameters(algo)
+    allowed = set(ZOO_KEYS) | set(params)
+    if algo not in OFF_POLICY:
+        allowed -= {"noise_type", "noise_std"}
+    check_keys(hp, allowed, where)
+    if "n_timesteps" not in hp:
+        raise ValueError(f"{where}: missing key 'n_timesteps'")
+    _int_like(hp["n_timesteps"], f"{where}.n_timesteps")
+    _int_like(hp.get("n_envs", 1), f"{where}.n_envs")
+    policy = hp.get("policy", "MlpPolicy")
+    if policy not in POLICIES:
+        raise ValueError(f"{where}.policy: unknown policy {policy!r}; valid ones are "
+                         f"{list(POLICIES)}")
+    for key, value in hp.items():
+        if key in params:
+            _check_value(key, value, params[key], where)
+    if hp.get("train_freq") is not None and isinstance(hp["train_freq"], list):
+        unit = hp["train_freq"][1]
+        if unit not in ("step", "episode"):
+            raise ValueError(f"{where}.train_freq: unit must be 'step' or 'episode', "
+                             f"got {unit!r}")
+    norm = hp.get("normalize", False)
+    if isinstance(norm, str):
+        norm = parse_literal(norm, f"{where}.normalize")
+    if not isinstance(norm, (bool, Mapping)) and norm is not None:
+        raise ValueError(f"{where}.normalize must be true/false or a mapping of "
+                         f"{list(NORMALIZE_KEYS)}, got {norm!r}")
+    if isinstance(norm, Mapping):
+        check_keys(dict(norm), set(NORMALIZE_KEYS), f"{where}.normalize")
+    pk = hp.get("policy_kwargs")
+    if pk is not None:
+        if isinstance(pk, str):
+            pk = parse_literal(pk, f"{where}.policy_kwargs")
+        if not isinstance(pk, Mapping):
+            raise ValueError(f"{where}.policy_kwargs must be a mapping or a 'dict(...)' "
+                             f"string, got {pk!r}")
+        pparams = _policy_parameters(algo)
+        check_keys(dict(pk), set(pparams), f"{where}.policy_kwargs")
+        for key, value in pk.items():
+            if key == "activation_fn":
+                activation_class(value, f"{where}.policy_kwargs.activation_fn")
+            else:
+                _check_value(key, value, pparams[key], f"{where}.policy_kwargs")
+    ek = hp.get("env_kwargs")
+    if ek is not None and not isinstance(ek, Mapping):
+        raise ValueError(f"{where}.env_kwargs must be a mapping, got {ek!r}")
+    if hp.get("noise_type") is not None:
+        if hp["noise_type"] not in NOISE_TYPES:
+            raise ValueError(f"{where}.noise_type: unknown noise {hp['noise_type']!r}; "
+                             f"valid ones are {list(NOISE_TYPES)}")
+        std = hp.get("noise_std")
+        if isinstance(std, bool) or not isinstance(std, (int, float)) or not std > 0:
+            raise ValueError(f"{where}.noise_std must be a number > 0 with noise_type, "
+                             f"got {std!r}")
+    _check_residual(hp.get("env_wrapper"), family, where)
+
+
+def _check_run(run: dict[str, Any], where: str) -> dict[str, Any]:
+    check_keys(run, set(RUN_DEFAULTS), where)
+    out = {**RUN_DEFAULTS, **run}
+    if out["algo"] is None:
+        raise ValueError(f"{where}: missing key 'algo' (one of {list(ALGOS)})")
+    if out["algo"] not in ALGOS:
+        raise ValueError(f"{where}.algo: unknown algorithm {out['algo']!r}; valid ones are "
+                         f"{list(ALGOS)}")
+    for key, types_ in RUN_TYPES.items():
+        value = out[key]
+        ok = isinstance(value, types_) and not (isinstance(value, bool) and bool not in types_)
+        if not ok:
+            names = [t.__name__.replace("NoneType", "null") for t in types_]
+            raise ValueError(f"{where}.{key} must be {' | '.join(names)}, got {value!r}")
+    for key, minimum in (("torch_threads", 1), ("checkpoint_freq", 1), ("keep_checkpoints", 1),
+                         ("eval_freq", 0), ("eval_episodes", 1), ("seed", 0)):
+        if out[key] < minimum:
+            raise ValueError(f"{where}.{key} must be >= {minimum}, got {out[key]!r}")
+    if out["eval_episode_seconds"] is not None and not out["eval_episode_seconds"] > 0:
+        raise ValueError(f"{where}.eval_episode_seconds must be > 0, got "
+                         f"{out['eval_episode_seconds']!r}")
+    return out
+
+
+def parse_agent_config(data: Any, source: str = "agent config", name: str = "agent"
+                       ) -> AgentConfig:
+    """Validate a parsed YAML mapping; see the module docstring for the format."""
+    if not isinstance(data, Mapping):
+        raise ValueError(f"{source}: expected a mapping at the top level, got "
+                         f"{type(data).__name__}")
+    data = copy.deepcopy(dict(data))
+    run = data.pop(RUN_SECTION, None)
+    if run is None:
+        raise ValueError(f"{source}: missing the {RUN_SECTION!r} block (with at least "
+                         f"'algo', one of {list(ALGOS)})")
+    if not isinstance(run, Mapping):
+        raise ValueError(f"{source}: {RUN_SECTION} must be a mapping, got {run!r}")
+    run = _check_run(dict(run), f"{source}: {RUN_SECTION}")
+    env_ids = [k for k in data if k in ENV_FAMILIES]
+    others = [k for k in data if k not in ENV_FAMILIES]
+    if len(env_ids) != 1:
+        raise ValueError(f"{source}: expected exactly one env id block (one of "
+                         f"{list(ENV_FAMILIES)}), got {env_ids or 'none'}"
+                         + (f"; unknown top-level key(s) {others}" if others else ""))
+    if others:
+        raise ValueError(f"{source}: unknown top-level key(s) {others}; allowed are one env "
+                         f"id of {list(ENV_FAMILIES)} and {RUN_SECTION!r}")
+    env_id = env_ids[0]
+    hp = data[env_id]
+    if not isinstance(hp, Mapping):
+        raise ValueError(f"{source}: {env_id} must be a mapping of hyperparameters, got {hp!r}")
+    hp = dict(hp)
+    _check_hyperparams(hp, run["algo"], env_family(env_id), f"{source}: {env_id}")
+    return AgentConfig(env_id=env_id, hyperparams=hp, run=run, name=name, source=source)
+
+
+# ------------------------------------------------------------------ files and overrides
+def agent_config_names() -> list[str]:
+    """The packaged configs (``configs/agents/*.yml``), by name."""
+    folder = config_path("agents/__init__.py").parent
+    return sorted(p.stem for p in folder.glob("*.yml"))
+
+
+def _resolve(path_or_name: str | Path) -> Path:
+    path = Path(path_or_name)
+    if path.is_dir():
+        if (path / "config.yml").is_file():  # a run directory
+            return path / "config.yml"
+        raise ValueError(f"{path} is a folder, not an agent config (nor a run directory with "
+                         f"a config.yml)")
+    if path.is_file():
+        return path
+    if path.suffix in ("", ".yml") and "/" not in str(path_or_name):
+        try:
+            return config_path(f"agents/{path.stem}.yml")
+        except FileNotFoundError:
+            pass
+    raise ValueError(f"agent config {str(path_or_name)!r} not found (neither a file nor a "
+                     f"packaged config; packaged ones are {agent_config_names()})")
+
+
+def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
+    """``key=value`` settings on a parsed config mapping (values parsed as YAML).
+
+    ``key`` is a hyperparameter of the env block (``n_timesteps``, ``env_kwargs.trajectory``,
+    ``policy_kwargs.net_arch``) or ``octarm.<key>`` (``octarm.eval_freq``)."""
+    data = copy.deepcopy(data)
+    env_ids = [k for k in data if k in ENV_FAMILIES]
+    for item in overrides:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ValueError(f"--set {item!r}: expected key=value")
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise ValueError(f"--set {item!r}: the value is not valid YAML ({exc})") from None
+        parts = key.split(".")
+        if parts[0] == RUN_SECTION:
+            node = data.setdefault(RUN_SECTION, {})
+            parts = parts[1:]
+        elif len(env_ids) == 1:
+            node = data[env_ids[0]]
+        else:
+            raise ValueError(f"--set {item!r}: the config has no single env id block")
+        if not parts:
+            raise ValueError(f"--set {item!r}: expected {RUN_SECTION}.<key>=value")
+        for p in parts[:-1]:
+            child = node.get(p)
+            if isinstance(child, str) and p == "policy_kwargs":
+                child = parse_literal(child, "policy_kwargs")
+            if child is None:
+                child = {}
+            if not isinstance(child, dict):
+                raise ValueError(f"--set {item!r}: {p} is not a mapping")
+            node[p] = child
+            node = child
+        node[parts[-1]] = value
+    return data
+
+
+def load_agent_config(path_or_name: str | Path, overrides: Sequence[str] = ()) -> AgentConfig:
+    """Read, override (``key=value`` strings) and validate an agent config.
+
+    ``path_or_name``: a YAML file, a packaged config's name (``ppo_tracking``), or a run
+    directory (its ``config.yml``). Raises ValueError for a missing file, bad YAML (file,
+    line and column) or an invalid config.
+    """
+    path = _resolve(path_or_name)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        at = f":{mark.line + 1}:{mark.column + 1}" if mark is not None else ""
+        raise ValueError(f"{path}{at}: invalid YAML ({getattr(exc, 'problem', exc)})") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: expected a mapping at the top level, got "
+                         f"{type(data).__name__}")
+    if overrides:
+        data = apply_overrides(data, overrides)
+    name = path.parent.name if path.name == "config.yml" else path.stem
+    return parse_agent_config(data, source=str(path), name=name)
