@@ -37,6 +37,7 @@ import copy
 import importlib
 import inspect
 import math
+import re
 import types
 import typing
 from collections.abc import Callable as CallableABC
@@ -85,6 +86,7 @@ POLICY_ARGS_SKIPPED = ("self", "observation_space", "action_space", "lr_schedule
                        "features_extractor_class", "optimizer_class")
 SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf")
 NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "epsilon", "gamma")
+_NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")
 ACTIVATIONS = ("ReLU", "Tanh", "ELU", "LeakyReLU", "SiLU", "GELU", "Sigmoid", "Softplus")
 
 RUN_SECTION = "octarm"
@@ -599,6 +601,8 @@ def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str,
             value = yaml.safe_load(text)
         except yaml.YAMLError as exc:
             raise ValueError(f"--set {item!r}: the value is not valid YAML ({exc})") from None
+        if isinstance(value, str) and _NUMBER.fullmatch(value.strip()):
+            value = float(value)  # YAML 1.1 reads 2e5 as a string
         parts = key.split(".")
         if parts[0] == RUN_SECTION:
             node = data.setdefault(RUN_SECTION, {})

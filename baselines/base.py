@@ -187,6 +187,30 @@ class BaselinePolicy:
         """The ``key`` block of a batch of observations, ``(B, len)``."""
         return obs[:, self.obs_slices[key]]
 
+    def obs_width(self, key: str) -> int:
+        """Number of entries of the ``key`` block of the observation."""
+        return len(range(*self.obs_slices[key].indices(self.obs_dim)))
+
+    def check_obs_widths(self, widths: dict[str, int], layout: str) -> None:
+        """Raise a ValueError naming the first block whose width is not ``widths[key]``
+        (``layout`` says which layout was expected)."""
+        for key, size in widths.items():
+            width = self.obs_width(key)
+            if width != size:
+                raise ValueError(f"{self.name}: obs_slices[{key!r}] has {width} entries, "
+                                 f"expected {size} ({layout})")
+
+    def model_dof(self, purpose: str = "") -> int:
+        """The DOF count of the env's ``nominal_model``, which must exist (``purpose`` says what
+        needs it) and take one generalized force per action component; ValueError otherwise."""
+        if self.nominal_model is None:
+            raise ValueError(f"{self.name} needs the env's nominal_model{purpose}, which is None")
+        n_dof = int(self.nominal_model.n_dof)
+        if self.action_dim != n_dof:
+            raise ValueError(f"{self.name}: the action has {self.action_dim} components but "
+                             f"the nominal model has {n_dof} DOF")
+        return n_dof
+
     def __repr__(self) -> str:
         return f"{type(self).__name__}(task={self.task!r}, obs_dim={self.obs_dim})"
 
@@ -204,12 +228,7 @@ class TrackingPolicy(BaselinePolicy):
 
     def __init__(self, env: Any) -> None:
         super().__init__(env)
-        if self.nominal_model is None:
-            raise ValueError(f"{self.name} needs the env's nominal_model, which is None")
-        self.n_dof = int(self.nominal_model.n_dof)
-        if self.action_dim != self.n_dof:
-            raise ValueError(f"{self.name}: the action has {self.action_dim} components but "
-                             f"the nominal model has {self.n_dof} DOF")
+        self.n_dof = self.model_dof()
 
     def tracking_parts(self, obs: np.ndarray) -> tuple[np.ndarray, ...]:
         """``(q, qd, q_d, qd_d, qdd_d)``, each ``(B, n_dof)``, from a batch of observations."""

@@ -271,7 +271,7 @@ class ResolvedRateSelfMotion(BaselinePolicy):
         if w.shape != (3,) or not np.all(np.isfinite(w)):
             raise ValueError(f"{self.name}: weights must be (K_cc, K_cl, K_co), got {weights!r}")
         self.weights = tuple(float(x) for x in w)
-        self.n_q = len(range(*self.obs_slices["q"].indices(self.obs_dim)))
+        self.n_q = self.obs_width("q")
         if self.action_dim != self.n_q:
             raise ValueError(f"{self.name}: the action has {self.action_dim} components but "
                              f"q has {self.n_q}")
@@ -284,7 +284,8 @@ class ResolvedRateSelfMotion(BaselinePolicy):
             if self.n_q != 6:
                 raise ValueError(f"{self.name}: the kinematic level is the spatial 2-section "
                                  f"arm (q of 6), got q of {self.n_q}")
-            self._check_widths({"tip": 3, "tip_target": 3, "shape_goal": 6, "goal_mask": 6})
+            self.check_obs_widths({"tip": 3, "tip_target": 3, "shape_goal": 6, "goal_mask": 6},
+                                  "the kinematic level")
             env_free = getattr(u, "free", None)
             if env_free is not None:
                 moving = np.zeros(6, bool)
@@ -297,15 +298,14 @@ class ResolvedRateSelfMotion(BaselinePolicy):
             if "qd" not in self.obs_slices:
                 raise ValueError(f"{self.name}: the dynamic level needs 'qd' in the observation "
                                  f"(its layout is {list(self.obs_slices)})")
-            if self.nominal_model is None:
-                raise ValueError(f"{self.name}: the dynamic level needs the env's nominal_model")
+            self.model_dof(" (for the dynamic level)")
             if case not in PLANAR_CASES:
                 raise ValueError(f"{self.name}: case must be one of {PLANAR_CASES}, got {case!r}")
             self.case = case
             self.mode = case
             n = self.n_q
-            self._check_widths({"qd": n, "tip": 2, "tip_target": 2, "shape_goal": n,
-                                "goal_mask": n})
+            self.check_obs_widths({"qd": n, "tip": 2, "tip_target": 2, "shape_goal": n,
+                                   "goal_mask": n}, "the dynamic level")
             self.kp = gain_vector("kp", kp, n, owner=self.name)
             self.kv = gain_vector("kv", kv, n, owner=self.name)
         self._q_ref: np.ndarray | None = None  # dynamic level: the reference, (B, n)
@@ -318,13 +318,6 @@ class ResolvedRateSelfMotion(BaselinePolicy):
             raise ValueError(f"{self.name}: {name} must be {self.n_q} finite numbers "
                              f"(one per configuration variable), got {value!r}")
         return arr
-
-    def _check_widths(self, widths: dict[str, int]) -> None:
-        for key, size in widths.items():
-            width = len(range(*self.obs_slices[key].indices(self.obs_dim)))
-            if width != size:
-                raise ValueError(f"{self.name}: obs_slices[{key!r}] has {width} entries, "
-                                 f"expected {size} for the {self.level} level")
 
     def secondary_epsilon(self, q: np.ndarray, goal: np.ndarray, mask: np.ndarray) -> np.ndarray:
         """``epsilon = epsilon_const - k_goal mask * (q - shape_goal)``."""

@@ -388,20 +388,9 @@ class TeleopFeedbackLinearization(BaselinePolicy):
             for name, value in (("null_space", null_space), ("null_space_sign", null_space_sign),
                                 ("limit_gain", limit_gain), ("limit_margin", limit_margin),
                                 ("zoh_midpoint", zoh_midpoint)))
-        if self.nominal_model is None:
-            raise ValueError(f"{self.name} needs the env's nominal_model (the slave's planar "
-                             "PCC model), which is None")
-        self.n_dof = int(self.nominal_model.n_dof)
-        if self.action_dim != self.n_dof:
-            raise ValueError(f"{self.name}: the action has {self.action_dim} components but the "
-                             f"nominal model has {self.n_dof} DOF")
-        for key, size in (("q", self.n_dof), ("qd", self.n_dof), ("x_master", 2),
-                          ("xd_master", 2), ("xdd_master", 2)):
-            sl = self.obs_slices[key]
-            width = len(range(*sl.indices(self.obs_dim)))
-            if width != size:
-                raise ValueError(f"{self.name}: obs_slices[{key!r}] has {width} entries, "
-                                 f"expected {size} (docs/INTERFACES.md teleop layout)")
+        self.n_dof = self.model_dof(" (the slave's planar PCC model)")
+        self.check_obs_widths({"q": self.n_dof, "qd": self.n_dof, "x_master": 2, "xd_master": 2,
+                               "xdd_master": 2}, "docs/INTERFACES.md teleop layout")
         mg = dict(getattr(getattr(env, "unwrapped", env), "master_gains", None) or {})
         k1 = mg.get("k1") if k1 is None else k1
         k2 = mg.get("k2") if k2 is None else k2

@@ -35,7 +35,7 @@ tasks:
     env_id: OctArm/SelfMotion-v0
     kwargs: {level: dynamic}
     rank_by: return
-  teleop:                        # trajectory (5.36), at the thesis's 1 kHz loop rate
+  teleop:                        # trajectory (5.36) at the thesis's 1 kHz loop rate, a seeded random start
     env_id: OctArm/Teleop-v0
     kwargs: {control_hz: 1000}
     rank_by: rms_e2

@@ -49,6 +49,9 @@ class OctArmEnv(_Forward, gym.Env):
         self.observation_space = self._core.single_observation_space
         self.action_space = self._core.single_action_space
         self._renderer = None
+        if render_mode == "human":  # fail here, not silently at the first frame, without a display
+            from octarm_gym.envs.rendering import make_renderer
+            self._renderer = make_renderer(self._core, human=True)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[np.ndarray, dict[str, Any]]:

@@ -126,7 +126,6 @@ class TaskCore:
         if self.actuation == "pneumatic":
             self.pneumatic = PneumaticActuation(
                 PneumaticParams.from_dict(self.config["pneumatic"], p.n_sections), p.tau_max)
-            self._lag = self.pneumatic.lag_coefficients(self.physics_dt)
             self.pressure = np.full((self.B, p.n_sections, 3), self.pneumatic.params.p_bias)
         else:
             self.pneumatic = None
@@ -245,22 +244,9 @@ class TaskCore:
         else:
             act = self.pneumatic
             p_cmd = act.pressures(act.allocate(self.q, cmd))
-            e, m = self._lag
-            p = self.pressure
-            q, qd = self.q, self.qd
-            status = np.zeros(self.B, dtype=np.int64)
-            applied = np.zeros_like(cmd)
-            for _ in range(self.n_substeps):
-                tau = act.generalized_forces(q, act.forces(p_cmd + (p - p_cmd) * m))
-                q1, qd1, st = self._plant_step(q, qd, tau, 1, rows)
-                dead = status != 0
-                if dead.any():
-                    q1[dead], qd1[dead] = q[dead], qd[dead]
-                    st[dead] = status[dead]
-                q, qd, status = q1, qd1, st
-                p = p_cmd + (p - p_cmd) * e
-                applied += tau
-            applied /= self.n_substeps
+            q, qd, p, applied, status = act.substeps(
+                lambda q, qd, tau: self._plant_step(q, qd, tau, 1, rows), self.q, self.qd,
+                self.pressure, p_cmd, self.physics_dt, self.n_substeps)
             if active is None:
                 self.pressure = p
             else:

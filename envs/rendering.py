@@ -68,7 +68,8 @@ class _View:
 
 class ArmRenderer:
     """Reusable figure for one env; ``render(data)`` returns an RGB ``uint8`` frame
-    (``None`` in human mode)."""
+    (``None`` in human mode, which draws into a pyplot window). Human mode raises a
+    RuntimeError at construction when matplotlib cannot open a window."""
 
     def __init__(self, n_sections: int, reach: float, spatial: bool, human: bool,
                  with_master: bool = False) -> None:
@@ -77,11 +78,15 @@ class ArmRenderer:
         if human:
             import matplotlib.pyplot as plt
             self.fig = plt.figure(figsize=(size, size), dpi=DPI)
-            self._interactive = type(self.fig.canvas).__name__ != "FigureCanvasAgg"
+            problem = _no_window_reason(self.fig)
+            if problem is not None:
+                plt.close(self.fig)
+                self.fig = None
+                raise RuntimeError(problem)
+            self.fig.show(warn=False)  # open the window now; frames are blitted into it
         else:
             self.fig = Figure(figsize=(size, size), dpi=DPI)
             FigureCanvasAgg(self.fig)
-            self._interactive = False
         views = _SPATIAL_VIEWS if spatial else (_PLANAR_VIEW,)
         # the planar arm stands on its base (Z >= 0 mostly); the spatial one may curl anywhere
         L = reach
@@ -122,9 +127,8 @@ class ArmRenderer:
                 view.ax.draw_artist(art)
         self.fig.draw_artist(self.title)
         if self.human:
-            if self._interactive:
-                canvas.blit(self.fig.bbox)
-                canvas.flush_events()
+            canvas.blit(self.fig.bbox)
+            canvas.flush_events()
             return None
         return np.asarray(canvas.buffer_rgba())[:, :, :3].copy()
 
@@ -133,6 +137,21 @@ class ArmRenderer:
             import matplotlib.pyplot as plt
             plt.close(self.fig)
         self.fig = None
+
+
+def _no_window_reason(fig: Figure) -> str | None:
+    """Why a pyplot figure cannot be shown in a window (None if it can): its canvas belongs to
+    a non-interactive backend (Agg, PDF, SVG, inline ...; e.g. on a machine without a display)."""
+    import matplotlib
+
+    canvas = fig.canvas
+    if getattr(type(canvas), "required_interactive_framework", None) is not None:
+        return None
+    return (f"render_mode='human' needs a window, but matplotlib's backend "
+            f"{matplotlib.get_backend()!r} is not interactive (no display, or MPLBACKEND=Agg); "
+            "use render_mode='rgb_array' to get the frames as arrays (e.g. for videos), or "
+            "select an interactive backend (e.g. MPLBACKEND=TkAgg or QtAgg) on a machine with a "
+            "display")
 
 
 def make_renderer(core: Any, human: bool) -> ArmRenderer:

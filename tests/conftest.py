@@ -1,4 +1,4 @@
-"""Shared fixtures: random configurations inside the default arm's limits."""
+"""Shared fixtures: random configurations inside the default arm's limits; a fake display."""
 
 from __future__ import annotations
 
@@ -7,6 +7,32 @@ import pytest
 
 from octarm_gym.model.dynamics import PlanarPCC
 from octarm_gym.model.params import default_params
+
+_MISSING = object()
+
+
+@pytest.fixture
+def fake_display():
+    """pyplot on Agg with its canvas posing as an interactive one (a "dummy video driver"):
+    ``render_mode="human"`` then runs its window path (blit, event pump) on a machine without a
+    display, instead of refusing to start."""
+    import matplotlib
+    import matplotlib.pyplot as plt
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    name = "required_interactive_framework"
+    own = vars(FigureCanvasAgg).get(name, _MISSING)
+    previous = matplotlib.get_backend()
+    plt.switch_backend("agg")
+    setattr(FigureCanvasAgg, name, "test")
+    try:
+        yield
+    finally:  # restore before switching back (a "test" framework cannot be loaded)
+        if own is _MISSING:
+            delattr(FigureCanvasAgg, name)
+        else:
+            setattr(FigureCanvasAgg, name, own)
+        plt.switch_backend(previous)
 
 
 @pytest.fixture(scope="session")

@@ -147,6 +147,40 @@ def test_gains_validate_and_poles() -> None:
         LimitAvoidance(np.zeros(6), np.ones(6), 1.0, 0.7)
 
 
+def test_every_default_comes_from_the_yaml(monkeypatch) -> None:
+    """One source for the gains and options: the baseline YAML (k1, k2: the task's
+    master_gains); the dataclass, the helpers and the constructor hold no numbers."""
+    import inspect
+
+    from octarm_gym.baselines import teleop as T
+    from octarm_gym.baselines.registry import baseline_config
+    from octarm_gym.envs.config import load_task_config
+
+    yaml = baseline_config("teleop_feedback_linearization")
+    master = load_task_config("teleop")["master_gains"]
+    assert yaml["k1"] is None and yaml["k2"] is None  # null: the env's (task YAML) gains
+    want = {**yaml, "k1": master["k1"], "k2": master["k2"]}
+    assert dict(T.policy_defaults()) == want
+    assert TeleopGains().as_dict() == {k: want[k] for k in TeleopGains().as_dict()}
+    for fn in (T.TeleopGains, T.TeleopFeedbackLinearization.__init__, T.MasterController.__init__,
+               T.subtask):
+        defaults = [p.default for p in inspect.signature(fn).parameters.values()
+                    if p.default is not inspect.Parameter.empty]
+        assert all(d is None for d in defaults), (fn, defaults)
+    # change the YAML: every default follows
+    changed = {**yaml, "k3": 7.0, "k_n": 50.0, "limit_gain": 3.0, "null_space_sign": "printed"}
+    monkeypatch.setattr(T, "baseline_config", lambda name: dict(changed))
+    T.policy_defaults.cache_clear()
+    try:
+        assert (TeleopGains().k3, TeleopGains().k_n) == (7.0, 50.0)
+        policy = T.TeleopFeedbackLinearization(gym.make("OctArm/Teleop-v0"))
+        assert (policy.gains.k3, policy.gains.k_n, policy.limits.gain) == (7.0, 50.0, 3.0)
+        assert policy.null_space_sign == "printed"
+        assert T.TeleopFeedbackLinearization(gym.make("OctArm/Teleop-v0"), k3=12.0).gains.k3 == 12.0
+    finally:
+        T.policy_defaults.cache_clear()
+
+
 def test_master_controller_wraps_the_model_law() -> None:
     arm = MasterArm()
     q1, qd1 = np.array([0.3, 1.2]), np.array([0.1, -0.2])

@@ -85,6 +85,91 @@ def test_elastic_forces_vanish_at_rest(arm, params):
     np.testing.assert_array_equal(arm.elastic_forces(params.q_rest), np.zeros(params.n_dof))
 
 
+# ------------------------------------------------------------------ closed-form statics
+# MODEL.md 3: V_i = 1/2 ke (s - s0)^2 + 1/2 (kb/s0) (s k)^2. Couples C_j at the section tips do
+# the work W = sum_j C_j Theta_j, Theta_j = sum_{i<=j} s_i k_i (the tangent angle at tip j);
+# their generalized forces are tau = dW/dq, written out here by hand, never from the model's
+# potential: dW/ds_i = k_i M_i, dW/dk_i = s_i M_i, M_i = sum_{j>=i} C_j. A static equilibrium
+# is B(q) + E(q) = tau(q) (no gravity, at rest). With tip couples C_j = kb_j k_j - kb_{j+1} k_{j+1}
+# (C_n = kb_n k_n), M_i = kb_i k_i and the arm rests at s = s0 with the curvatures k exactly;
+# one section under a pure end couple C rests at s = s0, k = C/kb.
+def _couple_forces(q: np.ndarray, couples: np.ndarray) -> np.ndarray:
+    moment = np.cumsum(np.asarray(couples, float)[::-1])[::-1]  # M_i = sum_{j>=i} C_j
+    tau = np.empty_like(q)
+    tau[0::2] = q[1::2] * moment  # dW/ds_i = k_i M_i
+    tau[1::2] = q[0::2] * moment  # dW/dk_i = s_i M_i
+    return tau
+
+
+def _tip_couples(kb: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """``C_j = kb_j k_j - kb_{j+1} k_{j+1}``, ``C_n = kb_n k_n``."""
+    m = kb * k
+    return m - np.append(m[1:], 0.0)
+
+
+def _static_solve(residual, q0: np.ndarray, iterations: int = 30) -> np.ndarray:
+    """Newton's method on ``residual(q) = 0`` with a central-difference Jacobian."""
+    q = q0.copy()
+    eye = np.eye(q.size)
+    for _ in range(iterations):
+        r = residual(q)
+        if np.max(np.abs(r)) < 1e-13:
+            break
+        jac = np.stack([fd(residual, q, e, h=1e-7) for e in eye], axis=1)
+        q = q - np.linalg.solve(jac, r)
+    return q
+
+
+def _one_section(kb: float = 2.5, s0: float = 0.4, ke: float = 800.0) -> PlanarParams:
+    return PlanarParams(mass=[1.0], s0=[s0], ke=[ke], kb=[kb], damping_s=[0], damping_k=[0],
+                        radius=[0], s_min=[0.1], s_max=[1.0], k_max=[20], tau_s_max=[1],
+                        tau_k_max=[1])
+
+
+@pytest.mark.parametrize("couple", [1.7, -4.0, 9.0])
+def test_one_section_under_an_end_couple_rests_at_s0_and_k_equal_c_over_kb(couple):
+    p = _one_section()
+    arm = PlanarPCC(p)
+    q_eq = np.array([p.s0[0], couple / p.kb[0]])
+    tau = _couple_forces(q_eq, [couple])
+    np.testing.assert_allclose(arm.elastic_forces(q_eq), tau, rtol=1e-13, atol=1e-12)
+    np.testing.assert_allclose(arm.forward_dynamics(q_eq, np.zeros(2), tau), 0.0, atol=1e-10)
+    q = _static_solve(lambda x: arm.elastic_forces(x) - _couple_forces(x, [couple]),
+                      q_eq + [0.05, -0.8])
+    np.testing.assert_allclose(q, q_eq, rtol=0, atol=1e-11)
+
+
+def test_three_sections_under_tip_couples_rest_at_s0_with_the_curvatures(params):
+    arm = PlanarPCC(params.replace(gravity=[0.0, 0.0]))
+    k = np.array([2.0, -3.0, 4.5])
+    couples = _tip_couples(params.kb, k)
+    q_eq = np.stack([params.s0, k], axis=-1).reshape(-1)
+    tau = _couple_forces(q_eq, couples)
+    np.testing.assert_allclose(arm.elastic_forces(q_eq), tau, rtol=1e-13, atol=1e-12)
+    np.testing.assert_allclose(arm.forward_dynamics(q_eq, np.zeros(6), tau), 0.0, atol=1e-9)
+    start = q_eq + np.array([0.03, 0.5, -0.02, -0.7, 0.04, 0.9])
+    q = _static_solve(lambda x: arm.elastic_forces(x) - _couple_forces(x, couples), start)
+    np.testing.assert_allclose(q, q_eq, rtol=0, atol=1e-11)
+
+
+def test_the_closed_form_statics_tell_other_bending_energies_apart():
+    """The check is not vacuous: EI s k^2/2 or EI k^2/2 (other common forms) stretch or bend
+    the section away from (s0, C/kb) under the same couple."""
+    p = _one_section()
+    kb, s0, ke, couple = p.kb[0], p.s0[0], p.ke[0], 1.7
+    alternatives = {  # gradients (dV/ds, dV/dk) of 1/2 ke (s - s0)^2 + the bending term
+        "kb s k^2 / 2": lambda s, k: (ke * (s - s0) + 0.5 * kb * k * k, kb * s * k),
+        "kb k^2 / 2": lambda s, k: (ke * (s - s0), kb * k),
+    }
+    q_eq = np.array([s0, couple / kb])
+    for name, grad in alternatives.items():
+        def residual(x, g=grad):
+            return np.array(g(*x)) - _couple_forces(x, [couple])
+        assert np.max(np.abs(residual(q_eq))) > 1e-3, name
+        q = _static_solve(residual, q_eq)
+        assert np.max(np.abs(q - q_eq)) > 1e-4, name
+
+
 @pytest.mark.parametrize("gravity", [[0.0, 0.0], [0.0, -9.81]])
 def test_energy_conserved_unforced_undamped(params, gravity):
     """Relative energy drift < 1e-6 over 1 s with RK4 at 0.1 ms (MODEL.md 3)."""

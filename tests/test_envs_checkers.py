@@ -35,8 +35,10 @@ VARIANTS = [
 
 @pytest.mark.parametrize(("env_id", "kwargs"), VARIANTS,
                          ids=[f"{e.split('/')[1]}-{i}" for i, (e, _) in enumerate(VARIANTS)])
-def test_checkers_pass_without_warnings(env_id, kwargs):
+def test_checkers_pass_without_warnings(env_id, kwargs, request):
     render = not kwargs or kwargs == {"level": "dynamic"}
+    if render:  # Gymnasium's render check also builds render_mode="human": give it a window
+        request.getfixturevalue("fake_display")
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         env = gym.make(env_id, render_mode="rgb_array" if render else None, **kwargs)

@@ -20,7 +20,8 @@ LAYOUTS = {
     ("OctArm/Teleop-v0", None): [("q", 6), ("qd", 6), ("x_master", 2), ("xd_master", 2),
                                  ("xdd_master", 2), ("x_slave", 2), ("e2", 2)],
 }
-COMMON_INFO = {"time", "tau", "tau_command", "action_clipped", "termination_reason"}
+COMMON_INFO = {"time", "tau", "tau_command", "action_clipped", "action_nonfinite",
+               "termination_reason"}
 TASK_INFO = {"tracking": {"config_error"}, "self_motion": {"tip_drift", "shape_error"},
              "teleop": {"e1", "e2", "beta", "y_a"}}
 

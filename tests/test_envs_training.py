@@ -1,5 +1,5 @@
 """A short stable-baselines3 PPO run executes on every env (single env and the batched SB3 vec
-env), and rendering works: rgb_array frames, reused figures, human mode under Agg."""
+env), and rendering works: rgb_array frames, reused figures (human mode: tests/test_envs_inputs.py)."""
 
 from __future__ import annotations
 
@@ -57,12 +57,7 @@ def test_rgb_array_frames_reuse_one_figure(env_id, kwargs):
     env.close()
 
 
-def test_human_mode_and_vector_rgb_array():
-    env = gym.make("OctArm/Teleop-v0", render_mode="human")  # MPLBACKEND=Agg: no window
-    env.reset(seed=0)
-    env.step(np.zeros(6, np.float32))
-    assert env.render() is None
-    env.close()
+def test_vector_rgb_array():
     venv = gym.make_vec("OctArm/ConfigTracking-v0", num_envs=2, render_mode="rgb_array",
                         vectorization_mode="vector_entry_point")
     venv.reset(seed=0)

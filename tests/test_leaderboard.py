@@ -13,11 +13,12 @@ import yaml
 from leaderboard_fakes import fake_config, fake_registry
 from rich.console import Console
 
-from octarm_gym.apps import cli
+from octarm_gym.apps import cli, run_dirs
 from octarm_gym.apps.commands import leaderboard as command
 from octarm_gym.apps.leaderboard import report
 from octarm_gym.apps.leaderboard.config import parse_config
 from octarm_gym.apps.leaderboard.runner import build_plan, run_episodes
+from octarm_gym.apps.run_dirs import resolve_latest
 
 
 def plan_for(registry=None, **select):
@@ -80,6 +81,20 @@ def test_env_that_cannot_be_made_fails_before_any_episode():
     data["tasks"]["teleop"]["rank_by"] = "rms_config_error"
     with pytest.raises(ValueError, match="not a metric of 'teleop' tasks"):
         build_plan(parse_config(data, registry), registry)
+
+
+def test_bad_policy_override_stops_the_plan_before_any_episode():
+    registry = fake_registry()
+    data = fake_config()
+    data["policies"]["p_control"] = {"overrides": {"gian": 5.0}}
+    with pytest.raises(ValueError, match=r"policy 'p_control' on task 'tracking_sines' "
+                       r"\(overrides \{'gian': 5.0\}\): TypeError: .*keyword argument 'gian'"):
+        build_plan(parse_config(data, registry), registry)
+    # a policy not applicable to a task is not made on it
+    data["policies"]["p_control"] = {}
+    data["policies"]["tracking_only"] = {"overrides": {"gain": 2.0}}
+    plan = build_plan(parse_config(data, registry), registry)
+    assert {s.task for s in plan.specs if s.policy == "tracking_only"} == {"tracking_sines"}
 
 
 def test_raising_policy_fails_its_episode_only_and_results_match_for_1_and_2_workers():
@@ -151,12 +166,15 @@ def quiet() -> Console:
 
 
 def test_quick_leaderboard_writes_all_files(tmp_path):
-    out = tmp_path / "results"
-    args = args_for(tmp_path, "--quick", "--out", str(out), "--workers", "2")
+    root = tmp_path / "results"
+    args = args_for(tmp_path, "--quick", "--out", str(root), "--workers", "2")
     console = Console(record=True, width=250, file=open("/dev/null", "w"))  # noqa: SIM115
     assert command.run(args, registry=fake_registry(), console=console) == 0
-    shown = console.export_text()
-    assert "tracking_sines (tracking): ranked by rms_config_error" in shown
+    shown = " ".join(console.export_text().split())  # the table titles may wrap
+    out = resolve_latest(root)
+    assert out is not None and out.parent == root
+    assert ("tracking_sines (tracking): ranked by failure rate first, then rms_config_error "
+            "(lower is better)") in shown
     assert f"results in {out}" in shown
     for name in ("leaderboard.md", "leaderboard.json", "leaderboard.csv"):
         assert (out / name).is_file()
@@ -193,38 +211,69 @@ def test_quick_leaderboard_writes_all_files(tmp_path):
 
 
 def test_existing_results_are_never_silently_overwritten(tmp_path):
-    out = tmp_path / "results"
-    base = ["--out", str(out), "--tasks", "teleop", "--scenarios", "nominal",
+    root = tmp_path / "results"
+    base = ["--out", str(root), "--tasks", "teleop", "--scenarios", "nominal",
             "--policies", "zero", "--seeds", "0", "--episode-seconds", "0.05", "--workers", "1"]
     reg = fake_registry()
+
+    def policies_in(run):
+        doc = json.loads((run / "leaderboard.json").read_text())
+        return {e["policy"] for e in doc["episodes"]}
+
     assert command.run(args_for(tmp_path, *base), registry=reg, console=quiet()) == 0
-    first = (out / "leaderboard.json").read_bytes()
+    first = resolve_latest(root)
+    assert first.parent == root and policies_in(first) == {"zero"}
+    first_bytes = (first / "leaderboard.json").read_bytes()
+    # a second run (in the same second or not): its own folder; the first is untouched
     assert command.run(args_for(tmp_path, *base[:-2], "--policies", "random"), registry=reg,
                        console=quiet()) == 0
-    assert (out / "leaderboard.json").read_bytes() == first
-    subs = [p for p in out.iterdir() if p.is_dir() and p.name != "plots"]
-    assert len(subs) == 1 and (subs[0] / "leaderboard.json").is_file()
-    datetime.strptime(subs[0].name[:17], "%Y-%m-%dT%H%M%S")
-    # --force writes into the folder itself
-    assert command.run(args_for(tmp_path, *base, "--force"), registry=reg,
-                       console=quiet()) == 0
-    assert (out / "leaderboard.json").read_bytes() != first
+    second = resolve_latest(root)
+    assert second != first and second.parent == root and policies_in(second) == {"random"}
+    assert (first / "leaderboard.json").read_bytes() == first_bytes
+    assert sorted(p.name for p in root.iterdir()) == sorted([first.name, second.name, "latest"])
+    assert not (root / "leaderboard.json").exists()  # never the root itself
+    # --force writes into the folder given: no timestamped subfolder, `latest` unchanged
+    forced = [*base[:-2], "--policies", "random", "--force", "--out", str(first)]
+    assert command.run(args_for(tmp_path, *forced), registry=reg, console=quiet()) == 0
+    assert policies_in(first) == {"random"}
+    assert sorted(p.name for p in first.iterdir()) == sorted(
+        ["leaderboard.json", "leaderboard.csv", "leaderboard.md", "plots"])
+    assert resolve_latest(root) == second
 
 
-def test_output_dir_choice(tmp_path):
+def test_run_folders_are_timestamped_and_collision_proof(tmp_path):
     now = datetime(2026, 12, 14, 10, 15, 0)
-    assert command.output_dir(tmp_path / "new", False, now) == tmp_path / "new"
-    (tmp_path / "empty").mkdir()
-    assert command.output_dir(tmp_path / "empty", False, now) == tmp_path / "empty"
-    full = tmp_path / "full"
-    full.mkdir()
-    (full / "x").write_text("x")
-    assert command.output_dir(full, False, now) == full / "2026-12-14T101500"
-    (full / "2026-12-14T101500").mkdir()
-    assert command.output_dir(full, False, now) == full / "2026-12-14T101500-1"
-    assert command.output_dir(full, True, now) == full
-    with pytest.raises(ValueError, match="not a folder"):
-        command.output_dir(full / "x", False, now)
+    root = tmp_path / "results"
+    first = run_dirs.reserve_run_dir(root, now=now)
+    assert first == root / "2026-12-14T101500" and first.is_dir()
+    # the same second again (another process, or a fast machine): a counter suffix
+    assert run_dirs.reserve_run_dir(root, now=now) == root / "2026-12-14T101500-1"
+    assert run_dirs.reserve_run_dir(root, now=now) == root / "2026-12-14T101500-2"
+    assert run_dirs.update_latest(first) == root / "latest"
+    assert run_dirs.resolve_latest(root) == first.resolve()
+    run_dirs.update_latest(root / "2026-12-14T101500-2")
+    assert run_dirs.resolve_latest(root).name == "2026-12-14T101500-2"
+    # --force: the folder itself, created if new; a root of runs is refused
+    assert run_dirs.reserve_run_dir(tmp_path / "mine", force=True) == tmp_path / "mine"
+    assert run_dirs.reserve_run_dir(root / "latest", force=True) == root / "latest"
+    with pytest.raises(ValueError, match="holds timestamped runs"):
+        run_dirs.reserve_run_dir(root, force=True)
+    (tmp_path / "x").write_text("x")
+    for force in (False, True):
+        with pytest.raises(ValueError, match="exists and is not a folder"):
+            run_dirs.reserve_run_dir(tmp_path / "x", force=force)
+
+
+def test_latest_falls_back_to_a_text_file_without_symlinks(tmp_path, monkeypatch):
+    run = run_dirs.reserve_run_dir(tmp_path, now=datetime(2026, 1, 2, 3, 4, 5))
+
+    def no_symlinks(*args, **kwargs):
+        raise OSError("symlinks not supported")
+
+    monkeypatch.setattr(run_dirs.os, "symlink", no_symlinks)
+    assert run_dirs.update_latest(run) == tmp_path / "latest"
+    assert (tmp_path / "latest").read_text() == "2026-01-02T030405\n"
+    assert run_dirs.resolve_latest(tmp_path) == run
 
 
 @pytest.mark.parametrize("option, name, valid", [
@@ -243,6 +292,6 @@ def test_cli_unknown_names_fail_at_once(tmp_path, monkeypatch, capsys, option, n
     code = cli.main(["leaderboard", "--config", str(cfg_path), "--out", str(out), option, name])
     assert code == 2
     err = capsys.readouterr().err
-    assert f"octarm leaderboard: error: unknown {option[2:-1].replace('ie', 'y')}" in err
+    assert f"octarm: error: unknown {option[2:-1].replace('ie', 'y')}" in err
     assert valid in err
     assert not out.exists()

@@ -7,10 +7,10 @@ import functools
 import pytest
 from leaderboard_fakes import ZeroPolicy, _make, fake_config, fake_registry
 
-from octarm_gym.baselines import BASELINES as BASELINE_NAMES
-from octarm_gym.config import load_yaml
 from octarm_gym.apps.leaderboard.config import load_config, parse_config
 from octarm_gym.apps.leaderboard.policies import PolicyEntry, PolicyRegistry
+from octarm_gym.baselines import BASELINES as BASELINE_NAMES
+from octarm_gym.config import load_yaml
 
 
 @pytest.fixture

@@ -1,42 +1,57 @@
-"""``octarm leaderboard --quick`` end to end on the real envs and baselines."""
+"""``octarm leaderboard --quick`` end to end on the real envs and baselines.
+
+No skip: a missing dependency or an unregistered env fails these tests."""
 
 from __future__ import annotations
 
 import csv
-import importlib
 import json
 
 import gymnasium as gym
 import pytest
 
 from octarm_gym.apps import cli
-from octarm_gym.config import load_yaml
 from octarm_gym.apps.leaderboard.runner import ensure_envs_registered
+from octarm_gym.apps.run_dirs import resolve_latest
+from octarm_gym.config import load_yaml
 
 ENV_IDS = ("OctArm/ConfigTracking-v0", "OctArm/SelfMotion-v0", "OctArm/Teleop-v0")
 
 
-def _real_parts_missing() -> str | None:
-    try:
-        importlib.import_module("octarm_gym.baselines.registry")
-        ensure_envs_registered()
-    except ImportError as exc:
-        return f"not built yet: {exc}"
-    missing = [i for i in ENV_IDS if i not in gym.registry]
-    return f"env ids not registered: {missing}" if missing else None
+def test_real_parts_are_there():
+    import octarm_gym.baselines.registry  # noqa: F401  (an ImportError fails, not skips)
+
+    ensure_envs_registered()
+    assert [i for i in ENV_IDS if i not in gym.registry] == []
 
 
-pytestmark = pytest.mark.skipif(_real_parts_missing() is not None,
-                                reason=str(_real_parts_missing()))
+def test_a_bad_baseline_override_stops_the_run(tmp_path, capsys, monkeypatch):
+    from octarm_gym.apps.leaderboard import runner
+
+    monkeypatch.setattr(runner, "run_episodes", lambda *a, **k: pytest.fail("work started"))
+    config = load_yaml("leaderboard.yaml")
+    config["policies"]["computed_torque_pd"] = {"overrides": {"kp_bogus": 3}}
+    path = tmp_path / "lb.yaml"
+    path.write_text(json.dumps(config))  # JSON is YAML
+    code = cli.main(["leaderboard", "--config", str(path), "--quick", "--out",
+                     str(tmp_path / "out"), "--tasks", "tracking_sines"])
+    err = capsys.readouterr().err.splitlines()
+    assert code == 2 and len(err) == 1
+    assert ("octarm: error: policy 'computed_torque_pd' on task 'tracking_sines' (overrides "
+            "{'kp_bogus': 3}): baseline 'computed_torque_pd': unknown override(s) ['kp_bogus']; "
+            "allowed keys are ['kp', 'kv']") == err[0]
+    assert not (tmp_path / "out").exists()
 
 
 def test_quick_leaderboard_end_to_end(tmp_path, capsys):
-    out = tmp_path / "results"
-    code = cli.main(["leaderboard", "--quick", "--out", str(out), "--workers", "2",
+    root = tmp_path / "results"
+    code = cli.main(["leaderboard", "--quick", "--out", str(root), "--workers", "2",
                      "--no-progress"])
     printed = capsys.readouterr().out
     assert code == 0, printed
-    assert f"results in {out}" in printed
+    out = resolve_latest(root)
+    assert out.parent == root.resolve()
+    assert f"results in {root}/{out.name}" in printed
     for name in ("leaderboard.md", "leaderboard.json", "leaderboard.csv"):
         assert (out / name).stat().st_size > 0
     doc = json.loads((out / "leaderboard.json").read_text())

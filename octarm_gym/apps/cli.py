@@ -38,6 +38,12 @@ COMMANDS: dict[str, tuple[str, str]] = {
                     "evaluate the baseline policies on the simulated tasks and rank them"),
     "reproduce": ("octarm_gym.apps.commands.reproduce",
                   "re-run the thesis simulation studies and write their figures"),
+    "train": ("octarm_gym.apps.commands.train",
+              "train an agent from a config (stable-baselines3) into a run directory"),
+    "evaluate": ("octarm_gym.apps.commands.evaluate",
+                 "the leaderboard metrics of one policy (a trained run, an ONNX file, a baseline)"),
+    "export": ("octarm_gym.apps.commands.export",
+               "export a trained run's policy as ONNX (or TorchScript)"),
 }
 
 

@@ -28,6 +28,7 @@ mean pressure.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -167,6 +168,31 @@ class PneumaticActuation:
         T = self.params.time_constant
         e = float(np.exp(-dt / T))
         return e, (1.0 - e) * T / dt
+
+    def substeps(self, step: Callable, q: np.ndarray, qd: np.ndarray, p: np.ndarray,
+                 p_cmd: np.ndarray, dt: float, n_steps: int
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Advance ``n_steps`` physics steps of ``dt`` under a constant pressure command.
+
+        ``step(q, qd, tau) -> (q, qd, status)`` advances the plant (rows ``(B, 2n)``) by one
+        physics step; each step's force uses the step's mean lagged pressure. A row whose
+        status turns non-zero keeps its last state and status. ``p, p_cmd (B, n, 3)``.
+        Returns ``(q, qd, p, mean tau over the steps, status)``.
+        """
+        e, m = self.lag_coefficients(dt)
+        status = np.zeros(q.shape[0], dtype=np.int64)
+        applied = np.zeros_like(q)
+        for _ in range(n_steps):
+            tau = self.generalized_forces(q, self.forces(p_cmd + (p - p_cmd) * m))
+            q1, qd1, st = step(q, qd, tau)
+            dead = status != 0
+            if dead.any():
+                q1[dead], qd1[dead] = q[dead], qd[dead]
+                st[dead] = status[dead]
+            q, qd, status = q1, qd1, st
+            p = p_cmd + (p - p_cmd) * e
+            applied += tau
+        return q, qd, p, applied / max(n_steps, 1), status
 
 
 __all__ = ["COS_PSI", "PneumaticParams", "PneumaticActuation"]

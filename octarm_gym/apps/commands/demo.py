@@ -4,8 +4,11 @@ that hold the shape of thesis (3.24) at t = 0 statically, and print the tip as i
 from __future__ import annotations
 
 import argparse
+import math
 
 import numpy as np
+
+from octarm_gym.apps.errors import UsageError
 
 NAME = "demo"
 
@@ -19,10 +22,9 @@ def run(args: argparse.Namespace) -> int:
     from octarm_gym.model.dynamics import PlanarPCC
     from octarm_gym.model.planar_kinematics import planar_tip
 
-    if not args.seconds > 0:
-        raise ValueError(f"--seconds must be > 0, got {args.seconds}")
-    if not args.every > 0:
-        raise ValueError(f"--every must be > 0, got {args.every}")
+    for option, value in (("--seconds", args.seconds), ("--every", args.every)):
+        if not (math.isfinite(value) and value > 0):
+            raise UsageError(f"{option} must be a finite number > 0, got {value}")
     # damped copy of the default arm, so that the release settles instead of swinging forever
     nominal = PlanarPCC().params
     arm = PlanarPCC(nominal.replace(damping_s=np.full(nominal.n_sections, 20.0),

@@ -1,8 +1,11 @@
 """``octarm leaderboard``: evaluate the registered policies on every task and scenario of the
 leaderboard config, rank them, and write ``leaderboard.{md,json,csv}`` and plots.
 
-An existing non-empty output folder is never overwritten: the results go to a new
-timestamped subfolder of it (``results/2026-12-14T101500/``) unless ``--force``.
+Every run writes into a new timestamped folder under ``--out`` (``results/2026-12-14T101500/``),
+and ``results/latest`` points at the newest; ``--force --out DIR`` writes into ``DIR`` itself
+(e.g. ``results/latest``), replacing its files (:mod:`octarm_gym.apps.run_dirs`). Every
+config, env, policy and path is checked before the first episode; a bad one is a
+:class:`~octarm_gym.apps.errors.UsageError` (one line, exit code 2).
 """
 
 from __future__ import annotations
@@ -11,9 +14,10 @@ import argparse
 import logging
 import os
 import time
-from datetime import datetime
 from pathlib import Path
 from typing import Any
+
+from octarm_gym.apps.errors import UsageError, user_input
 
 NAME = "leaderboard"
 log = logging.getLogger(__name__)
@@ -35,26 +39,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=int, metavar="K",
                         help="worker processes (default: min(2, cpu count))")
     parser.add_argument("--out", default="results", metavar="DIR",
-                        help="output folder (default: results/)")
+                        help="root folder: each run writes into a new timestamped folder of "
+                             "it, DIR/latest points at the newest (default: results/)")
     parser.add_argument("--quick", action="store_true",
                         help="the config's quick profile: a few seconds per task")
     parser.add_argument("--force", action="store_true",
-                        help="write into --out even if it is not empty")
+                        help="write into --out itself (e.g. results/latest), replacing its "
+                             "files")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-
-def output_dir(out: str | Path, force: bool, now: datetime | None = None) -> Path:
-    """``out`` if it is new, empty or ``force``; else a new timestamped subfolder of it."""
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out} exists and is not a folder")
-    if force or not out.exists() or not any(out.iterdir()):
-        return out
-    stamp = (now or datetime.now()).strftime("%Y-%m-%dT%H%M%S")
-    candidate, i = out / stamp, 1
-    while candidate.exists():
-        candidate, i = out / f"{stamp}-{i}", i + 1
-    return candidate
+    parser.add_argument("--runs", nargs="+", metavar="DIR",
+                        help="add trained agents: run directories of octarm train (or folders "
+                             "of runs with a 'latest', or .onnx files), ranked as kind trained")
+    parser.add_argument("--policy", dest="user_policies", nargs="+", metavar="MODULE:CALLABLE",
+                        help="add your own policies: callable(env, **overrides) -> policy "
+                             "(docs/INTERFACES.md)")
 
 
 def _remove_old_plots(out: Path) -> None:
@@ -77,6 +75,8 @@ def run(args: argparse.Namespace, registry: Any = None, console: Any = None) -> 
         write_outputs,
     )
     from octarm_gym.apps.leaderboard.runner import build_plan, default_workers, run_episodes
+    from octarm_gym.apps.leaderboard.user_policies import add_entries
+    from octarm_gym.apps.run_dirs import reserve_run_dir, update_latest
 
     if console is None:
         console = Console()
@@ -86,20 +86,28 @@ def run(args: argparse.Namespace, registry: Any = None, console: Any = None) -> 
         try:
             registry = default_registry()
         except ModuleNotFoundError as exc:
-            raise ValueError(f"the baseline policies are not available ({exc})") from None
+            raise UsageError(f"the baseline policies are not available ({exc})") from None
     workers = default_workers() if args.workers is None else args.workers
     if workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {workers}")
-    cfg = load_config(args.config, registry).select(
-        registry, quick=args.quick, tasks=args.tasks, scenarios=args.scenarios,
-        policies=args.policies, episodes=args.episodes, seeds=args.seeds,
-        episode_seconds=args.episode_seconds)
-    out = output_dir(args.out, args.force)
-    plan = build_plan(cfg, registry)  # every env made once: config errors before any work
-    if not plan.specs:
-        raise ValueError("no episodes to run: the chosen policies or scenarios do not apply "
-                         f"to the chosen tasks (policies skipped: {plan.skipped}; scenarios "
-                         f"skipped: {plan.skipped_scenarios})")
+        raise UsageError(f"--workers must be >= 1, got {workers}")
+    with user_input():  # every mistake in the config, a name or --out: before any episode
+        base = load_config(args.config, registry)
+        policies = args.policies
+        extra = add_entries(registry, getattr(args, "runs", None),
+                            getattr(args, "user_policies", None), base)
+        if extra:  # the chosen (or the config's, or the quick profile's) policies + extra
+            profile = (base.quick or {}).get("policies") if args.quick else None
+            policies = [*(policies or profile or base.policies), *extra]
+        cfg = base.select(
+            registry, quick=args.quick, tasks=args.tasks, scenarios=args.scenarios,
+            policies=policies, episodes=args.episodes, seeds=args.seeds,
+            episode_seconds=args.episode_seconds)
+        plan = build_plan(cfg, registry)  # every env and policy made once
+        if not plan.specs:
+            raise UsageError("no episodes to run: the chosen policies or scenarios do not "
+                             f"apply to the chosen tasks (policies skipped: {plan.skipped}; "
+                             f"scenarios skipped: {plan.skipped_scenarios})")
+        out = reserve_run_dir(args.out, force=args.force)
     console.print(f"{len(plan.specs)} episodes: {len(cfg.tasks)} task(s) x "
                   f"{len(cfg.scenarios)} scenario(s) x applicable policies x "
                   f"{cfg.episodes} seed(s), {cfg.episode_seconds:g} s each, "
@@ -118,6 +126,8 @@ def run(args: argparse.Namespace, registry: Any = None, console: Any = None) -> 
     if args.force:
         _remove_old_plots(out)
     write_outputs(out, plan, rows, outcome.results, meta)
+    if not args.force:
+        update_latest(out)
     print_tables(plan, rows, console)
     failed = sum(r.failed for r in outcome.results)
     console.print(f"{len(outcome.results)} episodes in {wall:.1f} s ({failed} failed); "

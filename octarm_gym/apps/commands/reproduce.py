@@ -83,20 +83,22 @@ def run(args: argparse.Namespace) -> int:
     summary_path = out / "summary.json"
     summary = _existing_summary(summary_path) if args.force else {}
     written: dict[str, list[str]] = {}
-    with progress_bar(not args.no_progress) as bar:
-        task = bar.add_task("reproduce", total=total)
-        for ch, mod in modules.items():
-            log.info("%s: running%s ...", ch, " (quick)" if args.quick else "")
-            t0 = time.perf_counter()
-            result = mod.run(out, quick=bool(args.quick), progress=lambda what, ch=ch: (
-                bar.update(task, advance=1, description=f"{ch} {what}")))
-            log.info("%s: done in %.1f s", ch, time.perf_counter() - t0)
-            summary[ch] = result
-            write_json(summary_path, summary)  # after each chapter: partial results survive
-            figs = result.get("figures") if isinstance(result, dict) else None
-            written[ch] = list(figs) if figs else []
-    if not args.force:
-        update_latest(out)
+    try:
+        with progress_bar(not args.no_progress) as bar:
+            task = bar.add_task("reproduce", total=total)
+            for ch, mod in modules.items():
+                log.info("%s: running%s ...", ch, " (quick)" if args.quick else "")
+                t0 = time.perf_counter()
+                result = mod.run(out, quick=bool(args.quick), progress=lambda what, ch=ch: (
+                    bar.update(task, advance=1, description=f"{ch} {what}")))
+                log.info("%s: done in %.1f s", ch, time.perf_counter() - t0)
+                summary[ch] = result
+                write_json(summary_path, summary)  # after each chapter: partial results survive
+                figs = result.get("figures") if isinstance(result, dict) else None
+                written[ch] = list(figs) if figs else []
+    finally:  # also on Ctrl-C: `latest` is the newest run with a summary
+        if written and not args.force:
+            update_latest(out)
     print(f"summary: {summary_path}")
     for ch, figs in written.items():
         if not figs:  # a chapter that does not list its figures: show what is there

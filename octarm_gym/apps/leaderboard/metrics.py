@@ -22,9 +22,9 @@ chattering                  1/s      total variation of the actions per second, 
                                      over the action components:
                                      ``sum_t sum_j |a_tj - a_(t-1)j| / (n_a * T * dt)``
 saturation_rate             -        fraction of steps with ``info["action_clipped"]``
-rms_config_error            SI       tracking: RMS of ``info["config_error"]`` (all six
+rms_config_error            m, 1/m   tracking: RMS of ``info["config_error"]`` (all six
                                      components, lengths in m and curvatures in 1/m)
-max_config_error            SI       tracking: max of ``|config_error|``
+max_config_error            m, 1/m   tracking: max of ``|config_error|``
 rms_length_error            m        tracking: RMS of the length components (even indices)
 rms_curvature_error         1/m      tracking: RMS of the curvature components (odd indices)
 rms_tip_drift               m        self-motion: RMS of ``info["tip_drift"]``
@@ -67,8 +67,8 @@ METRICS: dict[str, MetricInfo] = {
     "chattering": MetricInfo("chattering (action total variation per s)", "1/s"),
     "saturation_rate": MetricInfo("fraction of clipped actions", "-"),
     "failure_rate": MetricInfo("failure rate", "-"),
-    "rms_config_error": MetricInfo("RMS configuration error", "SI"),
-    "max_config_error": MetricInfo("max configuration error", "SI"),
+    "rms_config_error": MetricInfo("RMS configuration error", "m, 1/m"),
+    "max_config_error": MetricInfo("max configuration error", "m, 1/m"),
     "rms_length_error": MetricInfo("RMS length error", "m"),
     "rms_curvature_error": MetricInfo("RMS curvature error", "1/m"),
     "rms_tip_drift": MetricInfo("RMS tip drift", "m"),
@@ -97,7 +97,7 @@ KEY_METRICS: dict[str, tuple[str, ...]] = {
 }
 # the per-step signal whose curve the report plots, and whose RMS is the task's main error
 ERROR_SIGNAL_LABEL = {
-    "tracking": "RMS configuration error",
+    "tracking": "RMS configuration error [m, 1/m]",
     "self_motion": "tip drift [m]",
     "teleop": "||e2|| [m]",
 }

@@ -3,16 +3,18 @@
 The default registry holds the baselines of ``octarm_gym.baselines.registry`` (the thesis
 controllers and the floor policies ``zero`` and ``random``), each applicable to the tasks
 ``baseline_tasks(name)`` names. More policies join with :meth:`PolicyRegistry.register`,
-e.g. a trained stable-baselines3 run::
+e.g. a trained run, through a module-level loader ``load(path, env, **overrides) -> policy``
+(such as the agents layer's run loader, ``octarm_gym.agents``)::
 
     registry = default_registry()
-    registry.register(PolicyEntry("ppo_run7", functools.partial(load_sb3_policy, path),
+    registry.register(PolicyEntry("ppo_run7", functools.partial(load, "runs/ppo_run7"),
                                   tasks=("tracking",), kind="trained"))
 
 A factory must be picklable (a module-level function, or a ``functools.partial`` of one):
 the runner ships it to its worker processes with each episode. A policy has
 ``predict(observation, state=None, episode_start=None, deterministic=True) -> (action,
-state)`` and optionally ``reset()`` (called after each ``env.reset``).
+state)`` and optionally ``reset(seed=None)`` or ``reset()`` (called after each
+``env.reset``; see :func:`octarm_gym.apps.rollout.reset_policy`).
 """
 
 from __future__ import annotations
@@ -35,8 +37,9 @@ class PolicyEntry:
     """One policy: ``factory(env, **overrides) -> policy``, applicable to ``tasks``.
 
     ``tasks``: the task families (``"tracking"``, ``"self_motion"``, ``"teleop"``) the
-    policy applies to; None = all. ``kind``: "baseline", "floor", "trained", ... (shown in
-    the report's metadata only).
+    policy applies to; None = all. ``task_names``: if not None, only these leaderboard tasks
+    (e.g. a trained agent: those whose env has its observation layout and control rate).
+    ``kind``: "baseline", "floor", "trained", "user", ... (shown in the report's metadata).
     """
 
     name: str
@@ -44,8 +47,14 @@ class PolicyEntry:
     tasks: tuple[str, ...] | None = None
     kind: str = "baseline"
     description: str = ""
+    task_names: tuple[str, ...] | None = None
 
-    def applies_to(self, task: str) -> bool:
+    def applies_to(self, task: str, task_name: str | None = None) -> bool:
+        """Whether the policy runs on the family ``task`` (and the leaderboard task
+        ``task_name``, when given)."""
+        if self.task_names is not None and task_name is not None \
+                and task_name not in self.task_names:
+            return False
         return self.tasks is None or task in self.tasks
 
     def make(self, env: Any, **overrides: Any) -> Any:

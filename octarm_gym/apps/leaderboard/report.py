@@ -24,7 +24,6 @@ from typing import Any
 
 import numpy as np
 
-from octarm_gym.files import atomic_write_bytes, atomic_write_text, to_jsonable
 from octarm_gym.apps.leaderboard.metrics import (
     ERROR_SIGNAL_LABEL,
     KEY_METRICS,
@@ -33,6 +32,7 @@ from octarm_gym.apps.leaderboard.metrics import (
     summarize,
 )
 from octarm_gym.apps.leaderboard.runner import EpisodeResult, Plan
+from octarm_gym.files import atomic_write_bytes, atomic_write_text, to_jsonable
 
 OUTPUT_FILES = ("leaderboard.md", "leaderboard.json", "leaderboard.csv")
 PLOTS_DIR = "plots"
@@ -96,6 +96,8 @@ def collect_metadata(plan: Plan, command: Sequence[str] | None, workers: int,
         "episodes_done": n_results,
         "skipped_not_applicable": [{"task": t, "policy": p} for t, p in plan.skipped],
         "skipped_scenarios": [{"task": t, "scenario": s} for t, s in plan.skipped_scenarios],
+        "policies": {s.policy: {"kind": s.entry.kind, "description": s.entry.description}
+                     for s in plan.specs},
         "config": cfg.to_dict(),
     }
 
@@ -143,6 +145,13 @@ def summarize_results(plan: Plan, results: Sequence[EpisodeResult]) -> list[dict
     return rows
 
 
+def ranking_text(rank_by: str, quote: str = "") -> str:
+    """How :func:`summarize_results` orders a task's rows, as shown in every table header."""
+    better = "higher" if METRICS[rank_by].higher_is_better else "lower"
+    return (f"ranked by failure rate first, then {quote}{rank_by}{quote} "
+            f"({better} is better)")
+
+
 def _fmt(x: Any) -> str:
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
         return "-"
@@ -185,7 +194,8 @@ def markdown(plan: Plan, rows: Sequence[dict[str, Any]], meta: dict[str, Any]) -
              f"{list(cfg.episode_seeds)}; metric values are means, with "
              f"{cfg.bootstrap.confidence:.0%} bootstrap intervals in brackets when a cell has "
              f">= {cfg.bootstrap.min_episodes} episodes. Rows are ranked per scenario by "
-             "failure rate, then the task's ranking metric.", ""]
+             "failure rate first, then the task's ranking metric; a failed episode's metrics "
+             "cover the time until it failed.", ""]
     if not meta["complete"]:
         lines += [f"**Partial results**: {meta['episodes_done']} of "
                   f"{meta['episodes_planned']} episodes.", ""]
@@ -194,9 +204,7 @@ def markdown(plan: Plan, rows: Sequence[dict[str, Any]], meta: dict[str, Any]) -
         task_rows = [r for r in rows if r["task"] == task]
         lines += [f"## {task}", "",
                   f"`{tc.env_id}`" + (f" {tc.kwargs}" if tc.kwargs else "")
-                  + f" ({family}); ranked by `{tc.rank_by}` "
-                  f"({'higher' if METRICS[tc.rank_by].higher_is_better else 'lower'} is "
-                  "better).", ""]
+                  + f" ({family}); {ranking_text(tc.rank_by, '`')}.", ""]
         cols = table_columns(family)
         lines.append("|" + "|".join(cols) + "|")
         lines.append("|" + "|".join("-" * max(3, len(c)) for c in cols) + "|")
@@ -269,53 +277,119 @@ def _wrap(name: str, width: int = 14) -> str:
     return "_\n".join(lines)
 
 
-def _bar_chart(task: str, metric: str, rows: Sequence[dict[str, Any]],
-               scenarios: Sequence[str], policies: Sequence[str], path: Path) -> None:
+def _axis_label(metric: str) -> str:
+    info = METRICS[metric]
+    return f"{info.label} [{info.unit}]"
+
+
+def _new_figure(figsize: tuple[float, float]) -> Any:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(max(5.0, 1.1 * len(policies) + 2), 3.6))
+    fig = Figure(figsize=figsize)
     FigureCanvasAgg(fig)
+    return fig
+
+
+FAILED_HATCH = "////"
+
+
+def bar_chart(task: str, metric: str, rows: Sequence[dict[str, Any]],
+              scenarios: Sequence[str], policies: Sequence[str]) -> Any:
+    """``metric`` per policy (groups) and scenario (colors), as a matplotlib Figure.
+
+    Bars of cells with failed episodes are hatched and annotated ``k/n failed`` (their
+    metrics cover only the time until the failure); a cell without a value says so. Error
+    bars (the bootstrap interval, else the standard deviation) only for cells of more than
+    one episode.
+    """
+    from matplotlib.patches import Patch
+
+    legend_width = 2.2  # inches, right of the axes
+    fig_width = max(5.0, 1.1 * len(policies) + 2) + legend_width
+    fig = _new_figure((fig_width, 3.6))
     ax = fig.add_subplot()
     width = 0.8 / max(1, len(scenarios))
     x = np.arange(len(policies))
     by = {(r["scenario"], r["policy"]): r for r in rows}
+    handles = []
+    any_failed = False
     for i, scenario in enumerate(scenarios):
-        means, lo, hi = [], [], []
+        xs = x + (i - (len(scenarios) - 1) / 2) * width
+        means, lo, hi, spread, failed, n_eps = [], [], [], [], [], []
         for p in policies:
-            agg = (by.get((scenario, p)) or {}).get("metrics", {}).get(metric) or {}
+            row = by.get((scenario, p)) or {}
+            agg = row.get("metrics", {}).get(metric) or {}
             m = agg.get("mean")
             means.append(np.nan if m is None else m)
-            if m is None:
-                lo.append(0.0), hi.append(0.0)
-            elif agg.get("ci_low") is not None:
+            n = int(row.get("episodes") or 0)
+            rate = (row.get("metrics", {}).get("failure_rate") or {}).get("mean") or 0.0
+            failed.append(int(round(rate * n)))
+            n_eps.append(n)
+            if m is not None and n > 1 and agg.get("ci_low") is not None:
                 lo.append(max(0.0, m - agg["ci_low"])), hi.append(max(0.0, agg["ci_high"] - m))
+            elif m is not None and n > 1 and agg.get("std") is not None:
+                lo.append(agg["std"]), hi.append(agg["std"])
             else:
-                lo.append(agg.get("std") or 0.0), hi.append(agg.get("std") or 0.0)
-        ax.bar(x + (i - (len(scenarios) - 1) / 2) * width, means, width, yerr=[lo, hi],
-               capsize=2, label=scenario)
-    info = METRICS[metric]
+                lo.append(np.nan), hi.append(np.nan)
+            spread.append(n > 1 and m is not None and np.isfinite(lo[-1]))
+        bars = ax.bar(xs, means, width, label=scenario)
+        handles.append(Patch(facecolor=bars.patches[0].get_facecolor(), label=scenario))
+        for bar, xi, m, k, n in zip(bars.patches, xs, means, failed, n_eps):
+            if k > 0:
+                any_failed = True
+                bar.set_hatch(FAILED_HATCH)
+                bar.set_edgecolor("black")
+                bar.set_linewidth(0.5)
+            if n == 0:
+                continue
+            y = m if np.isfinite(m) else 0.0
+            if k > 0 or not np.isfinite(m):
+                text = f"{k}/{n} failed" if np.isfinite(m) else f"{k}/{n} failed, no value"
+                ax.annotate(text, (xi, max(y, 0.0)), xytext=(0, 2), textcoords="offset points",
+                            ha="center", va="bottom", rotation=90, fontsize=6)
+        mask = np.asarray(spread, bool)
+        if mask.any():
+            ax.errorbar(xs[mask], np.asarray(means)[mask],
+                        yerr=[np.asarray(lo)[mask], np.asarray(hi)[mask]], fmt="none",
+                        ecolor="black", elinewidth=0.8, capsize=2)
+    if any_failed:
+        handles.append(Patch(facecolor="white", edgecolor="black", hatch=FAILED_HATCH,
+                             label="failed episodes\n(metric until the failure)"))
     ax.set_xticks(x, [_wrap(p) for p in policies], fontsize=8)
-    ax.set_ylabel(f"{info.label} [{info.unit}]" if info.unit != "-" else info.label, fontsize=8)
+    ax.set_xlabel("policy", fontsize=8)
+    ax.set_ylabel(_axis_label(metric), fontsize=8)
     ax.set_title(f"{task}: {metric}", fontsize=9)
-    ax.legend(fontsize=7)
+    ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.grid(axis="y", alpha=0.3)
-    fig.subplots_adjust(left=0.13, right=0.98, top=0.91, bottom=0.2)  # no tight_layout: slow
-    _save_figure(fig, path)
+    ax.margins(y=0.25)  # room for the annotations
+    fig.subplots_adjust(left=0.8 / fig_width, right=1 - (legend_width + 0.1) / fig_width,
+                        top=0.91, bottom=0.24)  # no tight_layout: slow
+    return fig
 
 
-def _curve_plot(task: str, family: str, scenario: str, policies: Sequence[str],
-                results: Sequence[EpisodeResult], path: Path) -> None:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+def curve_chart(task: str, family: str, scenario: str, policies: Sequence[str],
+                results: Sequence[EpisodeResult]) -> Any:
+    """The error signal over time of ``policies`` (mean over episodes, min-max band).
 
-    fig = Figure(figsize=(6.0, 3.6))
-    FigureCanvasAgg(fig)
+    A failed episode's curve ends with an ``x`` at its failure, and its policy's legend
+    entry says how many episodes failed, so a policy that failed at its first step (a
+    curve of one point) is still visible and marked.
+    """
+    from matplotlib.lines import Line2D
+
+    fig = _new_figure((6.0, 3.6))
     ax = fig.add_subplot()
+    handles = []
     for policy in policies:
-        curves = [r.curve for r in results if r.task == task and r.scenario == scenario
-                  and r.policy == policy and r.curve]
+        eps = [r for r in results if r.task == task and r.scenario == scenario
+               and r.policy == policy]
+        curves = [r.curve for r in eps if r.curve]
+        n_failed = sum(r.failed for r in eps)
+        tag = f", {n_failed} FAILED" if n_failed else ""
         if not curves:
+            handles.append(Line2D([], [], ls="none", marker="x", color="black",
+                                  label=f"{policy} ({len(eps)} episode(s){tag}, no steps)"))
             continue
         longest = max(curves, key=lambda c: len(c["t"]))
         t = np.asarray(longest["t"])
@@ -323,22 +397,32 @@ def _curve_plot(task: str, family: str, scenario: str, policies: Sequence[str],
         for i, c in enumerate(curves):  # shorter (failed) episodes: NaN after their end
             stack[i, : len(c["error"])] = c["error"][: len(t)]
         mean = np.nanmean(stack, axis=0)
-        (line,) = ax.plot(t, mean, label=f"{policy} (mean of {len(curves)})", lw=1.2)
+        (line,) = ax.plot(t, mean, lw=1.2, marker="." if len(t) == 1 else None)
         if len(curves) > 1:
             ax.fill_between(t, np.nanmin(stack, axis=0), np.nanmax(stack, axis=0),
                             color=line.get_color(), alpha=0.15, lw=0)
+        ends = [(r.curve["t"][-1], r.curve["error"][-1]) for r in eps if r.failed and r.curve]
+        if ends:
+            ax.plot(*np.asarray(ends).T, ls="none", marker="x", ms=7, mew=1.5,
+                    color=line.get_color())
+        # the legend entry: the line, with the failure marker if an episode failed
+        handles.append(Line2D([], [], color=line.get_color(), lw=1.2,
+                              marker="x" if n_failed else None, ms=7, mew=1.5,
+                              label=f"{policy} (mean of {len(curves)}{tag})"))
     ax.set_xlabel("time [s]")
     ax.set_ylabel(ERROR_SIGNAL_LABEL[family])
-    ax.set_title(f"{task} ({scenario}): best {len(policies)} policies", fontsize=9)
-    ax.legend(fontsize=7)
+    ax.set_title(f"{task} ({scenario}): best {len(policies)} policies; x = failure",
+                 fontsize=9)
+    ax.legend(handles=handles, fontsize=7)
     ax.grid(alpha=0.3)
     fig.subplots_adjust(left=0.13, right=0.98, top=0.91, bottom=0.14)
-    _save_figure(fig, path)
+    return fig
 
 
 def write_plots(out: Path, plan: Plan, rows: Sequence[dict[str, Any]],
                 results: Sequence[EpisodeResult]) -> list[Path]:
-    """Bar charts per task and metric (CI, else std error bars); error curves of the top 3."""
+    """Bar charts per task and metric (:func:`bar_chart`); error curves of the top 3
+    (:func:`curve_chart`)."""
     cfg = plan.config
     paths: list[Path] = []
     plots = out / PLOTS_DIR
@@ -351,13 +435,13 @@ def write_plots(out: Path, plan: Plan, rows: Sequence[dict[str, Any]],
         policies = [p for p in cfg.policies if any(r["policy"] == p for r in task_rows)]
         for metric in ("return", *KEY_METRICS[family], "failure_rate"):
             path = plots / f"bar_{task}_{metric}.png"
-            _bar_chart(task, metric, task_rows, scenarios, policies, path)
+            _save_figure(bar_chart(task, metric, task_rows, scenarios, policies), path)
             paths.append(path)
         ref = "nominal" if "nominal" in scenarios else scenarios[0]
         best = [r["policy"] for r in sorted(task_rows, key=lambda r: r["rank"])
                 if r["scenario"] == ref][:3]
         path = plots / f"curves_{task}.png"
-        _curve_plot(task, family, ref, best, results, path)
+        _save_figure(curve_chart(task, family, ref, best, results), path)
         paths.append(path)
     return paths
 
@@ -400,7 +484,7 @@ def print_tables(plan: Plan, rows: Sequence[dict[str, Any]], console: Any) -> No
         task_rows = [r for r in rows if r["task"] == task]
         if not task_rows:
             continue
-        table = Table(title=f"{task} ({family}): ranked by {tc.rank_by}", title_justify="left",
+        table = Table(title=f"{task} ({family}): {ranking_text(tc.rank_by)}", title_justify="left",
                       box=box.SIMPLE_HEAD, pad_edge=False)
         table.add_column("scenario", no_wrap=True)
         table.add_column("#", justify="right")

@@ -162,7 +162,7 @@ def build_plan(cfg: LeaderboardConfig, registry: PolicyRegistry) -> Plan:
         def check_policies(family: str, env: Any, task: str = task) -> None:
             for policy, overrides in cfg.policies.items():
                 entry = registry.get(policy)
-                if entry.applies_to(family):
+                if entry.applies_to(family, task):
                     _check_policy(entry, env, overrides, task)
 
         for i, (scenario, kwargs) in enumerate(probes):
@@ -180,7 +180,7 @@ def build_plan(cfg: LeaderboardConfig, registry: PolicyRegistry) -> Plan:
     for ti, (task, tc) in enumerate(cfg.tasks.items()):
         for pi, (policy, overrides) in enumerate(cfg.policies.items()):
             entry = registry.get(policy)
-            if not entry.applies_to(families[task]):
+            if not entry.applies_to(families[task], task):
                 skipped.append((task, policy))
                 continue
             for si, scenario in enumerate(cfg.scenarios):

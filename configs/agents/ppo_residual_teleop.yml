@@ -1,0 +1,29 @@
+# Residual PPO on teleoperation: a bounded correction of the thesis's slave controller
+# (teleop_feedback_linearization, (5.13)-(5.37)), at the leaderboard's 1 kHz.
+OctArm/Teleop-v0:
+  n_envs: 16
+  n_timesteps: !!float 5e5
+  policy: MlpPolicy
+  normalize: true
+  n_steps: 256
+  batch_size: 1024
+  n_epochs: 5
+  gamma: 0.995
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-1.0)"
+  env_kwargs:
+    control_hz: 1000
+  env_wrapper:
+    - octarm_gym.agents.residual_env.ResidualAction:
+        residual_to: teleop_feedback_linearization
+        residual_scale: 0.1
+octarm:
+  algo: ppo
+  eval_task: teleop
+  eval_freq: 100000
+  eval_episodes: 3
+  eval_episode_seconds: 4.0
+  checkpoint_freq: 50000

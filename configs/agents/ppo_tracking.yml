@@ -1,0 +1,27 @@
+# PPO on configuration tracking (thesis Chapter 3), random sines: the leaderboard's
+# tracking_sines task. rl-zoo3 hyperparameter format (the octarm block is ours):
+#   octarm train ppo_tracking
+#   python -m rl_zoo3.train --gym-packages octarm_gym --env OctArm/ConfigTracking-v0 \
+#       --algo ppo --conf-file configs/agents/ppo_tracking.yml
+OctArm/ConfigTracking-v0:
+  n_envs: 16
+  n_timesteps: !!float 6e5
+  policy: MlpPolicy
+  normalize: true                 # VecNormalize: observations and rewards
+  n_steps: 256                    # x 16 envs = 4096 steps per update
+  batch_size: 1024
+  n_epochs: 5
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-1.0)"
+  env_kwargs:
+    trajectory: sines
+octarm:
+  algo: ppo
+  eval_task: tracking_sines
+  eval_freq: 100000
+  checkpoint_freq: 50000

@@ -1,0 +1,234 @@
+"""The framed wire protocol between the controller PC and the rig bridge (``PROTOCOL.md``).
+
+Two fixed-size packets, big-endian (network order), each ending in a CRC-32 (zlib/IEEE 802.3,
+the one of Ethernet, PNG and QUARC's ``Stream`` checksums) over every byte before it:
+
+* :class:`Command` (host -> bridge, 60 bytes): magic ``b"OACM"``, version, mode (run, hold,
+  vent, estop), flags, sequence number, timestamp [ns], 9 regulator voltages (float32).
+* :class:`State` (bridge -> host, 100 bytes): magic ``b"OAST"``, version, the mode applied,
+  status flags, state sequence number, the sequence number of the last command applied (the
+  echo), timestamp [ns], 9 string-encoder counts (int32), the 9 voltages applied (float32).
+
+:func:`decode_command` and :func:`decode_state` raise :class:`ProtocolError` (with a short
+``reason``) for anything malformed: wrong length, magic, version, CRC, an unknown mode or
+non-finite voltages. :class:`StreamDecoder` cuts packets out of a byte stream (TCP),
+resynchronising on the magic after garbage. Sequence checks (stale, out of order) belong to
+the session, not to the parser: see :class:`SequenceFilter`.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import struct
+import zlib
+from dataclasses import dataclass, field
+
+import numpy as np
+
+VERSION = 1
+N_CHANNELS = 9
+CMD_MAGIC = b"OACM"
+STATE_MAGIC = b"OAST"
+NO_COMMAND = 0xFFFFFFFF  # echo value before any command was applied
+
+_CMD = struct.Struct("!4sBBHIQ9f")
+_STATE = struct.Struct("!4sBBHIIQ9i9f")
+_CRC = struct.Struct("!I")
+COMMAND_SIZE = _CMD.size + _CRC.size   # 60
+STATE_SIZE = _STATE.size + _CRC.size   # 100
+U32 = 0xFFFFFFFF
+
+
+class Mode(enum.IntEnum):
+    """What the bridge does with a command: apply its voltages, keep the outputs it has,
+    set every regulator to its vent voltage, or vent and latch until re-armed."""
+
+    RUN = 0
+    HOLD = 1
+    VENT = 2
+    ESTOP = 3
+
+
+class CommandFlag(enum.IntFlag):
+    """Bits of :attr:`Command.flags`."""
+
+    NONE = 0
+    ARM = 1  # clear the bridge's latched vent (estop, watchdog) - only with HOLD or VENT
+
+
+class Status(enum.IntFlag):
+    """Bits of :attr:`State.status` (set by the bridge)."""
+
+    NONE = 0
+    VENTED = 1          # outputs at the vent voltages
+    LATCHED = 2         # a latched vent (estop or bridge watchdog): needs ARM
+    WATCHDOG = 4        # the bridge's own watchdog expired (no valid command in time)
+    SENSOR_FAULT = 8    # the bridge saw an encoder fault
+    CLAMPED = 16        # the bridge clamped a commanded voltage to its own limits
+    BAD_COMMAND = 32    # a malformed command arrived since the previous state
+    IDLE = 64           # no command applied yet (outputs at the idle voltages)
+
+
+# status bits the host treats as faults
+FAULT_STATUS = Status.LATCHED | Status.WATCHDOG | Status.SENSOR_FAULT
+
+
+class ProtocolError(ValueError):
+    """A packet that must be rejected; ``reason`` is a short token for the counters."""
+
+    def __init__(self, reason: str, detail: str = "") -> None:
+        super().__init__(f"{reason}: {detail}" if detail else reason)
+        self.reason = reason
+
+
+@dataclass(frozen=True)
+class Command:
+    """One command from the host: ``voltages (9,)`` in the channel order of ``PROTOCOL.md``."""
+
+    seq: int
+    timestamp_ns: int
+    mode: Mode
+    voltages: np.ndarray
+    flags: int = 0
+
+    def encode(self) -> bytes:
+        v = np.asarray(self.voltages, dtype=np.float64).reshape(-1)
+        if v.shape != (N_CHANNELS,):
+            raise ValueError(f"a command has {N_CHANNELS} voltages, got {v.shape}")
+        body = _CMD.pack(CMD_MAGIC, VERSION, int(self.mode), int(self.flags) & 0xFFFF,
+                         int(self.seq) & U32, int(self.timestamp_ns) & 0xFFFFFFFFFFFFFFFF,
+                         *v.tolist())
+        return body + _CRC.pack(zlib.crc32(body))
+
+
+@dataclass(frozen=True)
+class State:
+    """One state from the bridge: encoder ``counts (9,)`` and the ``applied`` voltages."""
+
+    seq: int
+    echo_seq: int
+    timestamp_ns: int
+    mode: Mode
+    status: int
+    counts: np.ndarray
+    applied: np.ndarray = field(default_factory=lambda: np.zeros(N_CHANNELS))
+
+    def encode(self) -> bytes:
+        c = np.asarray(self.counts).reshape(-1)
+        a = np.asarray(self.applied, dtype=np.float64).reshape(-1)
+        if c.shape != (N_CHANNELS,) or a.shape != (N_CHANNELS,):
+            raise ValueError(f"a state has {N_CHANNELS} counts and voltages, got {c.shape}, "
+                             f"{a.shape}")
+        body = _STATE.pack(STATE_MAGIC, VERSION, int(self.mode), int(self.status) & 0xFFFF,
+                           int(self.seq) & U32, int(self.echo_seq) & U32,
+                           int(self.timestamp_ns) & 0xFFFFFFFFFFFFFFFF,
+                           *[int(x) for x in c], *a.tolist())
+        return body + _CRC.pack(zlib.crc32(body))
+
+
+def _check_frame(data: bytes, size: int, magic: bytes) -> bytes:
+    if len(data) != size:
+        raise ProtocolError("length", f"{len(data)} bytes, expected {size}")
+    if data[:4] != magic:
+        raise ProtocolError("magic", repr(bytes(data[:4])))
+    if data[4] != VERSION:
+        raise ProtocolError("version", f"{data[4]}, expected {VERSION}")
+    body, (crc,) = data[:-4], _CRC.unpack(data[-4:])
+    if zlib.crc32(body) != crc:
+        raise ProtocolError("crc")
+    return body
+
+
+def _mode(value: int) -> Mode:
+    try:
+        return Mode(value)
+    except ValueError:
+        raise ProtocolError("mode", str(value)) from None
+
+
+def decode_command(data: bytes) -> Command:
+    """A :class:`Command` from exactly one packet, else :class:`ProtocolError`."""
+    body = _check_frame(bytes(data), COMMAND_SIZE, CMD_MAGIC)
+    _, _, mode, flags, seq, ts, *volts = _CMD.unpack(body)
+    if not all(math.isfinite(v) for v in volts):
+        raise ProtocolError("nonfinite")
+    return Command(seq, ts, _mode(mode), np.array(volts), flags)
+
+
+def decode_state(data: bytes) -> State:
+    """A :class:`State` from exactly one packet, else :class:`ProtocolError`."""
+    body = _check_frame(bytes(data), STATE_SIZE, STATE_MAGIC)
+    fields = _STATE.unpack(body)
+    _, _, mode, status, seq, echo, ts = fields[:7]
+    counts, applied = fields[7:16], fields[16:25]
+    if not all(math.isfinite(v) for v in applied):
+        raise ProtocolError("nonfinite")
+    return State(seq, echo, ts, _mode(mode), status, np.array(counts, dtype=np.int64),
+                 np.array(applied))
+
+
+class StreamDecoder:
+    """Cuts packets of one kind out of a byte stream (TCP framing).
+
+    ``feed(data)`` returns the packets completed so far (decoded) and the number of bytes
+    skipped as garbage; a corrupt frame is skipped one byte at a time until the next magic,
+    so one bad packet costs at most itself.
+    """
+
+    def __init__(self, kind: str) -> None:
+        if kind == "command":
+            self.size, self.magic, self._decode = COMMAND_SIZE, CMD_MAGIC, decode_command
+        elif kind == "state":
+            self.size, self.magic, self._decode = STATE_SIZE, STATE_MAGIC, decode_state
+        else:
+            raise ValueError(f"kind must be 'command' or 'state', got {kind!r}")
+        self._buf = bytearray()
+        self.rejected = 0
+
+    def feed(self, data: bytes) -> list:
+        self._buf += data
+        out = []
+        while True:
+            i = self._buf.find(self.magic)
+            if i < 0:  # keep a possible partial magic at the end
+                keep = len(self.magic) - 1
+                if len(self._buf) > keep:
+                    del self._buf[:len(self._buf) - keep]
+                return out
+            if i:
+                del self._buf[:i]
+            if len(self._buf) < self.size:
+                return out
+            frame = bytes(self._buf[:self.size])
+            try:
+                out.append(self._decode(frame))
+            except ProtocolError:
+                self.rejected += 1
+                del self._buf[:1]
+                continue
+            del self._buf[:self.size]
+
+
+class SequenceFilter:
+    """Accepts states with a strictly increasing sequence number (mod 2^32, RFC 1982 style);
+    stale, duplicate or out-of-order ones are rejected. ``reset()`` forgets the last one."""
+
+    def __init__(self) -> None:
+        self.last: int | None = None
+
+    def accept(self, seq: int) -> bool:
+        if self.last is not None:
+            ahead = (seq - self.last) & U32
+            if ahead == 0 or ahead >= 1 << 31:
+                return False
+        self.last = seq
+        return True
+
+    def reset(self) -> None:
+        self.last = None
+
+
+__all__ = ["VERSION", "N_CHANNELS", "COMMAND_SIZE", "STATE_SIZE", "NO_COMMAND", "Mode",
+           "CommandFlag", "Status", "FAULT_STATUS", "ProtocolError", "Command", "State",
+           "decode_command", "decode_state", "StreamDecoder", "SequenceFilter"]

@@ -1,0 +1,143 @@
+"""Deploying a policy on the rig: pre-flight, dry run, ramp-in, run, vent, timing report.
+
+:func:`run_policy` drives an :class:`~octarm_gym.hardware.env.OctArmEnv` with any callable
+``act(observation) -> action`` (a baseline's or a trained policy's ``predict``):
+
+1. pre-flight: :meth:`OctArmEnv.reset` checks the link, the bridge and the state; then the
+   policy runs for ``preflight_s`` seconds with its outputs suppressed (HOLD), and every
+   output must have the action's shape and be finite;
+2. the run: a new reset (state check again), the supervisor's ramp-in, ``duration_s``
+   seconds (or the task's episode) unless the supervisor trips;
+3. always: vent and close the log (also on Ctrl-C or an exception).
+
+It returns what the leaderboard's metrics need (``infos``, ``rewards``, ``actions``) plus
+the loop timing (:func:`loop_timing`) and the safety counters.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from octarm_gym.hardware.env import OctArmEnv, PreflightError
+
+logger = logging.getLogger(__name__)
+PERCENTILES = (50, 90, 99, 99.9)
+
+
+def loop_timing(ticks: list[float] | np.ndarray, period: float,
+                late: list[float] | np.ndarray | None = None) -> dict[str, Any]:
+    """Achieved rate [Hz], period and jitter (period - nominal) percentiles [ms] of
+    ``|jitter|``, and the deadlines missed, from the tick times ``ticks`` [s]."""
+    t = np.asarray(ticks, float)
+    out: dict[str, Any] = {"nominal_hz": 1.0 / period, "ticks": int(t.size),
+                           "missed_deadlines": int(np.sum(late)) if late is not None else 0}
+    if t.size < 2:
+        return out
+    periods = np.diff(t)
+    jitter = np.abs(periods - period) * 1e3
+    out["achieved_hz"] = float((t.size - 1) / (t[-1] - t[0])) if t[-1] > t[0] else float("nan")
+    out["period_ms_mean"] = float(periods.mean() * 1e3)
+    out["period_ms_max"] = float(periods.max() * 1e3)
+    for p in PERCENTILES:
+        out[f"jitter_ms_p{p:g}"] = float(np.percentile(jitter, p))
+    out["jitter_ms_max"] = float(jitter.max())
+    out["overruns"] = int(np.sum(periods > 1.5 * period))
+    return out
+
+
+@dataclass
+class DeployResult:
+    """What a run left behind (``infos``/``rewards``/``actions`` of the run proper)."""
+
+    infos: list[dict[str, Any]] = field(default_factory=list)
+    rewards: list[float] = field(default_factory=list)
+    actions: list[np.ndarray] = field(default_factory=list)
+    terminated: bool = False
+    reason: str | None = None
+    interrupted: bool = False
+    preflight_steps: int = 0
+    timing: dict[str, Any] = field(default_factory=dict)
+    counts: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def steps(self) -> int:
+        return len(self.infos)
+
+
+def _check_action(a: Any, shape: tuple[int, ...]) -> np.ndarray:
+    arr = np.asarray(a, dtype=float)
+    if arr.shape != shape:
+        raise PreflightError(f"pre-flight: the policy's action has shape {arr.shape}, the task "
+                             f"needs {shape}")
+    if not np.all(np.isfinite(arr)):
+        raise PreflightError("pre-flight: the policy's output is not finite")
+    return arr
+
+
+def run_policy(env: OctArmEnv, act: Callable[[np.ndarray], Any], duration_s: float | None = None,
+               dry_run: bool = False, preflight_s: float | None = None,
+               reset_policy: Callable[[], None] | None = None,
+               progress: Callable[[int, int], None] | None = None) -> DeployResult:
+    """Pre-flight, then run ``act`` on ``env`` (see the module docstring); ``env`` is closed
+    (vented) on return. A Ctrl-C ends the run early (``interrupted``); other exceptions
+    propagate after the vent."""
+    result = DeployResult()
+    n_pre = int(round((env.cal.run.preflight_s if preflight_s is None else preflight_s)
+                      * env.control_hz))
+    seconds = env.episode_seconds if duration_s is None else float(duration_s)
+    n_run = max(1, int(round(seconds * env.control_hz)))
+    reason = "completed"
+    try:
+        obs, _ = env.reset(options={"dry_run": True})
+        for _ in range(n_pre):
+            a = _check_action(act(obs), env.action_space.shape)
+            obs, _, terminated, _, info = env.step(a)
+            result.preflight_steps += 1
+            if terminated:
+                raise PreflightError(f"pre-flight dry run: {info['termination_reason']}")
+        if n_pre:
+            missed = int(np.sum(env.timing["late"][-n_pre:]))
+            if missed > 0.1 * n_pre:
+                logger.warning("pre-flight: %d of %d periods missed their deadline at %d Hz",
+                               missed, n_pre, env.control_hz)
+            logger.info("pre-flight passed: %d dry-run steps", n_pre)
+        if reset_policy is not None:
+            reset_policy()
+        obs, _ = env.reset(options={"dry_run": dry_run})
+        start = len(env.timing["tick"])
+        for i in range(n_run):
+            a = np.asarray(act(obs), dtype=float)
+            obs, r, terminated, truncated, info = env.step(a)
+            result.infos.append(info)
+            result.rewards.append(r)
+            result.actions.append(a)
+            if progress is not None:
+                progress(i + 1, n_run)
+            if terminated:
+                result.terminated = True
+                result.reason = info.get("termination_reason")
+                reason = f"terminated: {result.reason}"
+                break
+        result.timing = loop_timing(env.timing["tick"][start:], env.control_dt,
+                                    env.timing["late"][start:])
+    except KeyboardInterrupt:
+        result.interrupted = True
+        reason = "KeyboardInterrupt"
+        logger.warning("interrupted: venting")
+    except BaseException as exc:
+        env.close(f"{type(exc).__name__}: {exc}")
+        raise
+    finally:
+        result.counts = dict(env.counts)
+    env.close(reason)
+    if not result.timing and env.timing["tick"]:
+        result.timing = loop_timing(env.timing["tick"], env.control_dt, env.timing["late"])
+    return result
+
+
+__all__ = ["PERCENTILES", "loop_timing", "DeployResult", "run_policy"]
