@@ -59,6 +59,7 @@ class TrainingStatus:
     signal_name: str | None = None
     last_evaluation: Evaluation | None = None
     last_eval_step: int | None = None
+    eval_seconds: float = 0.0  # wall time spent in evaluations (this session)
     evaluations: list[tuple[int, Evaluation]] = field(default_factory=list)
 
 
@@ -147,6 +148,7 @@ class PeriodicEvaluation(BaseCallback):
         t0 = time.perf_counter()
         ev = self.evaluator(self.make_policy)
         seconds = time.perf_counter() - t0
+        self.status.eval_seconds += seconds
         for k, v in ev.metrics.items():
             self.logger.record(f"eval/{k}", v)
         self.logger.record("eval/seconds", seconds)

@@ -96,6 +96,9 @@ RUN_DEFAULTS: dict[str, Any] = {
     "seed": 0,                    # vec env and model seed (octarm train --seed overrides)
     "device": "cpu",
     "torch_threads": 1,           # torch.set_num_threads during training
+    # torch's oneDNN backend: off by default; on aarch64 CPUs its per-call overhead makes the
+    # small-batch MLPs of these agents ~25x slower (a 16 x 30 x 64 linear: 280 us vs 12 us)
+    "torch_mkldnn": False,
     "checkpoint_freq": 50_000,    # env steps between checkpoints (a kill loses at most this)
     "keep_checkpoints": 2,        # checkpoints kept (the newest)
     "eval_freq": 50_000,          # env steps between evaluations (0: none)
@@ -109,6 +112,7 @@ RUN_DEFAULTS: dict[str, Any] = {
 }
 RUN_TYPES: dict[str, tuple[type, ...]] = {
     "algo": (str,), "seed": (int,), "device": (str,), "torch_threads": (int,),
+    "torch_mkldnn": (bool,),
     "checkpoint_freq": (int,), "keep_checkpoints": (int,), "eval_freq": (int,),
     "eval_episodes": (int,), "eval_task": (str, type(None)), "eval_scenario": (str,),
     "eval_episode_seconds": (int, float, type(None)), "log_interval": (int, type(None)),

@@ -123,7 +123,9 @@ def load_run_policy(run_dir: str | Path, env: Any, checkpoint: str = "latest",
             checkpoint), ``best`` (the best periodic evaluation) or ``step_<N>``.
         device: torch device of the model.
         torch_threads: ``torch.set_num_threads`` (1: a small MLP runs fastest on one thread
-            and worker processes do not oversubscribe the cores); None leaves it.
+            and worker processes do not oversubscribe the cores) and torch's oneDNN backend
+            off (its per-call overhead makes single-observation MLPs slow on aarch64, see
+            ``octarm.torch_mkldnn``); None leaves both.
     """
     import torch
 
@@ -137,6 +139,7 @@ def load_run_policy(run_dir: str | Path, env: Any, checkpoint: str = "latest",
     check_interface(run_interface(run_dir), env, f"the agent of {run_dir}")
     if torch_threads is not None:
         torch.set_num_threads(torch_threads)
+        torch.backends.mkldnn.enabled = False
     model, normalizer = _load_files(run.policy_files(checkpoint), cfg.algo_class(), device)
     residual = ResidualController(cfg.residual, env) if cfg.residual is not None else None
     return TrainedPolicy(model, normalizer, residual)

@@ -37,6 +37,9 @@ MODEL = "model.zip"
 VECNORM = "vecnormalize.pkl"
 REPLAY = "replay_buffer.pkl"
 _STEP = re.compile(r"^step_(\d+)$")
+# what a shipped run keeps (RunDir.ship)
+SHIPPED = ("config.yml", "run.json", MODEL, VECNORM, "evaluations.csv", "metrics.csv",
+           "reference.json", "training_curve.png")
 
 
 def _fsync_dir(path: Path) -> None:
@@ -203,16 +206,31 @@ class RunDir:
             if src.is_file():
                 atomic_write(self.path / name, lambda tmp, s=src: shutil.copyfile(s, tmp))
 
+    def ship(self, dest: str | Path) -> Path:
+        """Copy what the final policy and its record need (no checkpoints, replay buffer or
+        TensorBoard logs: small files to keep in a repository) into ``dest``."""
+        dest = Path(dest)
+        if self.read_info().get("status") != "finished":
+            raise ValueError(f"{self.path}: only a finished run can be shipped")
+        dest.mkdir(parents=True, exist_ok=True)
+        for name in SHIPPED:
+            src = self.path / name
+            if src.is_file():
+                atomic_write(dest / name, lambda tmp, s=src: shutil.copyfile(s, tmp))
+        return dest
+
     def policy_files(self, checkpoint: str = "latest") -> Path:
         """The folder holding ``model.zip`` (+ ``vecnormalize.pkl``) of ``checkpoint``:
-        ``latest`` (the newest checkpoint: the final model of a finished run), ``best``, or
-        ``step_<N>``."""
+        ``latest`` (the newest checkpoint: the final model of a finished run; the top-level
+        ``model.zip`` of a shipped run without checkpoints), ``best``, or ``step_<N>``."""
         if checkpoint == "latest":
             last = self.latest_checkpoint()
-            if last is None:
-                raise ValueError(f"{self.path}: no checkpoint yet (a run writes its first "
-                                 f"one after checkpoint_freq steps)")
-            return last[1]
+            if last is not None:
+                return last[1]
+            if (self.path / MODEL).is_file():  # a shipped run: the final model only
+                return self.path
+            raise ValueError(f"{self.path}: no checkpoint yet (a run writes its first "
+                             f"one after checkpoint_freq steps)")
         if checkpoint == "best":
             if not (self.best / MODEL).is_file():
                 raise ValueError(f"{self.path}: no best/ model (the run has no evaluation)")

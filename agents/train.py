@@ -44,7 +44,8 @@ log = logging.getLogger(__name__)
 # what a resumed run may change: the budget and the octarm block's bookkeeping
 RESUME_MAY_CHANGE = ("n_timesteps", "octarm.checkpoint_freq", "octarm.keep_checkpoints",
                      "octarm.eval_freq", "octarm.eval_episodes", "octarm.tensorboard",
-                     "octarm.log_interval", "octarm.torch_threads", "octarm.device",
+                     "octarm.log_interval", "octarm.torch_threads", "octarm.torch_mkldnn",
+                     "octarm.device",
                      "octarm.description")
 
 
@@ -165,9 +166,12 @@ def train(cfg: AgentConfig, run_dir: str | Path, *, resume: bool = False,
     finally:
         policy_env.close()
     threads_before = torch.get_num_threads()
+    mkldnn_before = torch.backends.mkldnn.enabled
     torch.set_num_threads(int(cfg.run["torch_threads"]))
+    torch.backends.mkldnn.enabled = bool(cfg.run["torch_mkldnn"])
     info = run.read_info() if resume else {}
     wall_before = float(info.get("wall_seconds", 0.0))
+    eval_before = float(info.get("eval_seconds", 0.0))
     session_t0 = time.perf_counter()
     env = None
     try:
@@ -255,8 +259,12 @@ def train(cfg: AgentConfig, run_dir: str | Path, *, resume: bool = False,
             run.copy_final(last)
         session_wall = time.perf_counter() - session_t0
         session_steps = steps - start_step
+        train_wall = wall_before + session_wall - eval_before - status.eval_seconds
         info.update(status="interrupted" if interrupted else "finished", steps=steps,
                     wall_seconds=wall_before + session_wall,
+                    eval_seconds=eval_before + status.eval_seconds,
+                    # env steps per second of training alone (evaluations left out)
+                    steps_per_second=steps / max(train_wall, 1e-9),
                     session_steps_per_second=session_steps / max(session_wall, 1e-9),
                     finished=None if interrupted else datetime.now(timezone.utc).isoformat())
         if status.last_evaluation is not None:
@@ -275,6 +283,7 @@ def train(cfg: AgentConfig, run_dir: str | Path, *, resume: bool = False,
         if env is not None:
             env.close()
         torch.set_num_threads(threads_before)
+        torch.backends.mkldnn.enabled = mkldnn_before
 
 
 def _plot_curve(run: RunDir) -> None:

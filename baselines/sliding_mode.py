@@ -143,16 +143,17 @@ class SlidingModeController(TrackingPolicy):
         r = self.alpha * e + edot                     # (3.7)
         qd_r = self.alpha * e + qd_d                  # (3.8)
         qdd_r = self.alpha * edot + qdd_d
+        nominal = model.terms(q, qd, coriolis=True)  # one model evaluation per step
         # printed form: M_hat qdd_r + N_hat(q, qd) qd + G_hat + B_hat + E_hat + D_hat qd
-        printed = model.inverse_dynamics(q, qd, qdd_r)
+        printed = np.einsum("bij,bj->bi", nominal.M, qdd_r) + nominal.h
         # proof form adds N_hat (qd_r - qd) + D_hat (qd_r - qd) = N_hat r + D_hat r
-        n_r = np.einsum("bij,bj->bi", model.coriolis_matrix(q, qd), r) + model.damping_forces(r)
+        n_r = np.einsum("bij,bj->bi", nominal.C, r) + model.damping_forces(r)
         proof = printed + n_r
         feedforward = proof if self.form == "proof" else printed
         gain = self.delta * np.abs(proof) + self.eta  # (3.22) with the delta bound
         phi = self._phi
         if self.boundary_layer == "auto":
-            m_inv = np.linalg.inv(model.mass_matrix(q))
+            m_inv = np.linalg.inv(nominal.M)
             phi = (self.boundary_layer_factor * self.control_dt
                    * np.einsum("bij,bj->bi", np.abs(m_inv), gain))
         switch = np.sign(r) if phi is None else np.clip(r / phi, -1.0, 1.0)

@@ -182,10 +182,7 @@ class SelfMotionCore(TaskCore):
         """Rows whose static holding force is within ``max_static_fraction * tau_max``."""
         if self.level == "kinematic":
             return np.ones(q.shape[0], bool)
-        m = self.nominal_model
-        hold = m.elastic_forces(q)
-        if np.any(self.nominal_params.gravity != 0):
-            hold = hold + m.gravity(q)
+        hold = self.nominal_model.terms(q, np.zeros_like(q)).h  # G + B + E at rest
         frac = float(self._rand["max_static_fraction"])
         return np.all(np.abs(hold) <= frac * self.nominal_params.tau_max, axis=-1)
 

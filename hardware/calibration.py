@@ -111,9 +111,10 @@ class Limits:
         box, negative outside it (the supervisor treats < 0 as a hard-limit violation)."""
         q = np.asarray(q, float)
         s, k = q[..., 0::2], np.abs(q[..., 1::2])
-        lo = (s - self.s_hard[:, 0]) / (self.s_soft[:, 0] - self.s_hard[:, 0])
-        hi = (self.s_hard[:, 1] - s) / (self.s_hard[:, 1] - self.s_soft[:, 1])
-        ks = (self.k_hard - k) / (self.k_hard - self.k_soft)
+        with np.errstate(over="ignore", invalid="ignore"):  # absurd readings: -inf or nan
+            lo = (s - self.s_hard[:, 0]) / (self.s_soft[:, 0] - self.s_hard[:, 0])
+            hi = (self.s_hard[:, 1] - s) / (self.s_hard[:, 1] - self.s_soft[:, 1])
+            ks = (self.k_hard - k) / (self.k_hard - self.k_soft)
         out = np.empty(q.shape)
         out[..., 0::2] = np.minimum(np.minimum(lo, hi), 1.0)
         out[..., 1::2] = np.minimum(ks, 1.0)
@@ -267,7 +268,7 @@ def calibration_from_dict(data: Mapping[str, Any], name: str = "custom") -> Cali
         if not isinstance(data[key], Mapping):
             raise ValueError(f"calibration.{key} must be a mapping, got {data[key]!r}")
     quanser = dict(data["quanser"])
-    check_keys(quanser, {"boards", "watchdog_s"}, "quanser")
+    check_keys(quanser, {"boards", "watchdog_s", "idle"}, "quanser")
     return Calibration(name, _pneumatic(data["pneumatic"]), _regulators(data["regulators"]),
                        _encoders(data["encoders"]), _sensing(data["sensing"]),
                        _limits(data["limits"]), _watchdog(data["watchdog"]), _run(data["run"]),

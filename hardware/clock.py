@@ -45,4 +45,20 @@ class VirtualClock:
         self.t = max(self.t, float(t))
 
 
-__all__ = ["RealClock", "VirtualClock"]
+def request_realtime(priority: int = 20) -> bool:
+    """Ask the OS to run this process under the ``SCHED_FIFO`` real-time policy at
+    ``priority`` (Linux; needs root or an ``rtprio`` limit). True if granted. The loop sleeps
+    most of each period, so it preempts other work only while it computes."""
+    import logging
+    import os
+
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (AttributeError, OSError, PermissionError) as exc:
+        logging.getLogger(__name__).warning("real-time scheduling not granted (%s); "
+                                            "running at normal priority", exc)
+        return False
+    return True
+
+
+__all__ = ["RealClock", "VirtualClock", "request_realtime"]

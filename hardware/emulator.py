@@ -5,8 +5,9 @@
 as the simulator's ``actuation="pneumatic"`` mode (regulator voltages -> pressures with the
 first-order lag -> actuator forces -> generalized forces,
 :meth:`~octarm_gym.model.actuation.PneumaticActuation.substeps`), string encoders quantized
-to counts, mechanical end stops, and the bridge's logic: modes, a latched vent (estop, its
-own watchdog) cleared only by a command with the ARM flag, stale commands ignored.
+to counts, mechanical end stops (a mass-weighted projection), and the bridge's logic: modes,
+a latched vent (estop, its own watchdog) cleared only by a command with the ARM flag, stale
+commands ignored.
 
 :class:`Emulator` serves it over UDP or TCP in one of two modes:
 
@@ -150,7 +151,11 @@ class RigSimulator:
         self._pending: list[tuple[int, Command]] = []
         self._sticky = Status.NONE
         self.state_seq = 0
+        self.clamped_commands = 0  # RUN commands outside the bridge's voltage limits
         self.events: list[tuple[float, str]] = []
+        # load the compiled kernels now, not at the first real-time sample
+        self.plant.step(self.q, self.qd, np.zeros_like(self.q), self.dt, 1)
+        self.plant.mass_matrix(q0)
 
     @staticmethod
     def _initial_q(cfg: EmulatorConfig, sim: Any, initial_q: np.ndarray | None) -> np.ndarray:
@@ -165,7 +170,10 @@ class RigSimulator:
                                  f"{cfg.task} has none")
             q = obs[sim.obs_slices["q_d"]].copy()
         else:
-            q = np.asarray(cfg.initial, float)
+            try:
+                q = np.asarray(cfg.initial, float)
+            except (TypeError, ValueError):
+                q = np.zeros(0)
         if q.shape != sim.nominal_params.q_rest.shape or not np.all(np.isfinite(q)):
             raise ValueError(f"emulator initial must be 'rest', 'start' or "
                              f"{sim.nominal_params.q_rest.shape[0]} numbers, got {cfg.initial!r}")
@@ -178,12 +186,28 @@ class RigSimulator:
 
     def _step_fn(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray):
         q1, qd1, status = self.plant.step(q, qd, tau, self.dt, 1)
-        if self.cfg.end_stops:
-            lo, hi = q1 < self.q_min, q1 > self.q_max
-            if lo.any() or hi.any():
-                q1 = np.clip(q1, self.q_min, self.q_max)
-                qd1 = np.where(lo, np.maximum(qd1, 0.0), np.where(hi, np.minimum(qd1, 0.0), qd1))
+        if self.cfg.end_stops and status[0] == 0:
+            q1, qd1 = self._end_stops(q1[0], qd1[0])
         return q1, qd1, status
+
+    def _end_stops(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Mechanical stops at ``[q_min, q_max]``: the DOFs past a stop are put back on it,
+        and their velocity into it removed (an inelastic contact), by the mass-weighted
+        projection ``dx = -M^-1 J^T (J M^-1 J^T)^-1 J x``: the stop's reaction then acts on
+        every DOF through the inertia coupling, as a contact force would."""
+        lo, hi = q < self.q_min, q > self.q_max
+        idx = np.flatnonzero(lo | hi)
+        if idx.size == 0:
+            return q[None, :], qd[None, :]
+        m_inv = np.linalg.inv(self.plant.mass_matrix(q))
+        cols = m_inv[:, idx]
+        a = m_inv[np.ix_(idx, idx)]
+        limit = np.where(lo, self.q_min, self.q_max)[idx]
+        q = q - cols @ np.linalg.solve(a, q[idx] - limit)
+        v = qd[idx]
+        into = np.where(lo[idx], np.minimum(v, 0.0), np.maximum(v, 0.0))
+        qd = qd - cols @ np.linalg.solve(a, into)
+        return q[None, :], qd[None, :]
 
     def _physics(self, n: int) -> None:
         if n <= 0:
@@ -257,6 +281,7 @@ class RigSimulator:
             v = self.reg.clamp(np.asarray(cmd.voltages, float))
             if np.any(v != cmd.voltages):
                 self._sticky |= Status.CLAMPED
+                self.clamped_commands += 1
             self.outputs = v
             self.mode = Mode.RUN
         elif cmd.mode == Mode.HOLD:

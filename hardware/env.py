@@ -49,7 +49,7 @@ from octarm_gym.hardware.protocol import (
 )
 from octarm_gym.hardware.runlog import RunLog
 from octarm_gym.hardware.sensing import ArmSensor
-from octarm_gym.hardware.supervisor import Decision, Flag, SafetySupervisor, flag_names
+from octarm_gym.hardware.supervisor import Decision, SafetySupervisor, flag_names
 from octarm_gym.hardware.task import TaskMirror
 from octarm_gym.hardware.transport import Transport, open_transport
 
@@ -65,6 +65,29 @@ class PreflightError(RuntimeError):
 
 class OctArmEnv(gym.Env):
     """A simulated OctArm Gym task's spaces and semantics, on the rig behind ``transport``.
+
+    Description:
+        The rig (or the emulator) runs the task ``task`` (a dynamic planar one): the policy
+        sees the observation the simulated task would compute for the measured state, and its
+        action is applied through the actuation chain and the safety supervisor.
+
+    Action Space / Observation Space / Rewards:
+        Those of the simulated task (``gymnasium.make(task).observation_space`` etc., its
+        class docstring); ``q`` comes from the encoders, ``qd`` from the velocity filter.
+
+    Starting State:
+        Whatever the rig is in: :meth:`reset` checks it (pre-flight) and starts the task's
+        reference (trajectory, master arm) at ``t = 0``; the ramp-in starts there too.
+
+    Episode End:
+        ``terminated`` when the supervisor is in its latched safe state (vented; the reason in
+        ``info["termination_reason"]``); ``truncated`` after ``episode_seconds``.
+
+    Info:
+        the simulated task's keys (``tau`` is what the sent voltages produce at the measured
+        state once the pressures settle) plus ``mode``, ``voltages``, ``pressure`` (commanded),
+        ``safety_flags``, ``fresh_state``, ``late`` (the step missed its tick), ``state_seq``,
+        ``lengths``.
 
     Args:
         task: the simulated task id whose spaces, observation and reward are reproduced.
@@ -117,7 +140,7 @@ class OctArmEnv(gym.Env):
         self.lockstep_timeout = float(lockstep_timeout)
         self.arm = bool(arm)
         self._transport_arg = transport
-        self.transport: Transport | None = None
+        self.transport: Transport | None = transport if isinstance(transport, Transport) else None
         self._log_path = None if log is None else Path(log)
         self._log_header = dict(log_header or {})
         self.runlog: RunLog | None = None
@@ -238,6 +261,12 @@ class OctArmEnv(gym.Env):
             return 0
         return int((self._seq - st.echo_seq) & U32)
 
+    def example_observation(self) -> np.ndarray:
+        """The task's observation at the nominal rest shape (no contact with the rig): to warm
+        up a policy (JIT compilation, caches) before the loop's deadlines start."""
+        q = np.asarray(self.nominal_params.q_rest, float)
+        return self.mirror.reset(q, np.zeros_like(q), seed=0)[0]
+
     # ------------------------------------------------------------------ pre-flight / reset
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[np.ndarray, dict[str, Any]]:
@@ -259,7 +288,7 @@ class OctArmEnv(gym.Env):
             self._steps = 0
             obs, info = self.mirror.reset(self._q, self._qd, seed=seed, options=options or None)
         except BaseException as exc:
-            self._emergency(f"{type(exc).__name__} during reset: {exc}")
+            self.vent(_describe(exc, "reset"))
             raise
         info.update(self._extra_info(None))
         return obs, info
@@ -311,12 +340,14 @@ class OctArmEnv(gym.Env):
 
     # ------------------------------------------------------------------ step
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        if self._closed or not self.supervisor.started:
+        if self._closed:
+            raise RuntimeError(f"the hardware env is closed (vented: {self.supervisor.safe_reason})")
+        if not self.supervisor.started:
             raise RuntimeError("call reset() (the pre-flight) before step()")
         try:
             return self._step(action)
         except BaseException as exc:
-            self._emergency(f"{type(exc).__name__} during step: {exc}")
+            self.vent(_describe(exc, "step"))
             raise
 
     def _step(self, action: np.ndarray):
@@ -376,7 +407,7 @@ class OctArmEnv(gym.Env):
         return out
 
     # ------------------------------------------------------------------ shutdown
-    def _emergency(self, reason: str) -> None:
+    def vent(self, reason: str, kind: str = "interrupt") -> None:
         """Vent repeatedly, close the log and the transport (never raises); the env is
         closed afterwards."""
         if self._closed:
@@ -384,7 +415,7 @@ class OctArmEnv(gym.Env):
         self._closed = True
         try:
             if self.transport is not None:
-                d = self.supervisor.emergency(self._now(), reason)
+                d = self.supervisor.emergency(self._now(), reason, kind)
                 for _ in range(self.cal.run.vent_repeats):
                     self._send(d.mode, d.voltages, self._now())
                 if self.runlog is not None:
@@ -412,7 +443,12 @@ class OctArmEnv(gym.Env):
 
     def close(self, reason: str = "closed") -> None:
         """Vent the arm, close the run log and the transport (idempotent)."""
-        self._emergency(reason)
+        self.vent(reason, "shutdown")
+
+
+def _describe(exc: BaseException, where: str) -> str:
+    text = str(exc)
+    return f"{type(exc).__name__} during {where}" + (f": {text}" if text else "")
 
 
 __all__ = ["OctArmEnv", "PreflightError"]

@@ -3,6 +3,8 @@
 :func:`run_policy` drives an :class:`~octarm_gym.hardware.env.OctArmEnv` with any callable
 ``act(observation) -> action`` (a baseline's or a trained policy's ``predict``):
 
+0. warm-up: the policy runs on an example observation (no contact with the rig), so that
+   its first real call (JIT compilation, caches, torch start-up) meets the deadline;
 1. pre-flight: :meth:`OctArmEnv.reset` checks the link, the bridge and the state; then the
    policy runs for ``preflight_s`` seconds with its outputs suppressed (HOLD), and every
    output must have the action's shape and be finite;
@@ -27,6 +29,7 @@ from octarm_gym.hardware.env import OctArmEnv, PreflightError
 
 logger = logging.getLogger(__name__)
 PERCENTILES = (50, 90, 99, 99.9)
+WARMUP_CALLS = 3
 
 
 def loop_timing(ticks: list[float] | np.ndarray, period: float,
@@ -93,6 +96,11 @@ def run_policy(env: OctArmEnv, act: Callable[[np.ndarray], Any], duration_s: flo
     n_run = max(1, int(round(seconds * env.control_hz)))
     reason = "completed"
     try:
+        example = env.example_observation()
+        for _ in range(WARMUP_CALLS):  # compile/load the policy's code before the deadlines
+            act(example)
+        if reset_policy is not None:
+            reset_policy()
         obs, _ = env.reset(options={"dry_run": True})
         for _ in range(n_pre):
             a = _check_action(act(obs), env.action_space.shape)
@@ -129,8 +137,9 @@ def run_policy(env: OctArmEnv, act: Callable[[np.ndarray], Any], duration_s: flo
         result.interrupted = True
         reason = "KeyboardInterrupt"
         logger.warning("interrupted: venting")
+        env.vent(reason)
     except BaseException as exc:
-        env.close(f"{type(exc).__name__}: {exc}")
+        env.vent(f"{type(exc).__name__}: {exc}")
         raise
     finally:
         result.counts = dict(env.counts)

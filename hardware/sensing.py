@@ -10,10 +10,15 @@ bending plane on the +X side, as :mod:`octarm_gym.model.actuation`)::
     phi = atan2(-S, -C),  C = sum_j l_j cos psi_j,  S = sum_j l_j sin psi_j    (inverse)
 
 (the conversions of the thesis's ref. [30]). The inverse is exact for any equally spaced
-layout: ``C = -3/2 s k d cos phi`` and ``S = -3/2 s k d sin phi``. With actuator 1 at
-``theta_1 = 90 deg`` (the layout of the usual statement of these formulas) ``atan2(-S, -C)``
-is ``atan2(sqrt(3) (l2 + l3 - 2 l1), 3 (l2 - l3))``; ``tests/test_hardware_sensing.py``
-checks both. At ``k = 0`` the lengths are equal, ``k = 0`` exactly and ``phi`` is set to 0.
+layout: ``C = -3/2 s k d cos phi`` and ``S = -3/2 s k d sin phi``, so the code computes
+``k = 2/3 sqrt(C^2 + S^2) / (s d)``, which equals the square-root expression above but,
+with ``C, S`` taken over the deviations ``l_j - s``, keeps its digits near ``k = 0`` (the
+square root of a cancelling quadratic form loses half of them: ~4e-7 1/m at a straight
+section). With actuator 1 at ``theta_1 = 90 deg`` (the layout of the usual statement of
+these formulas) ``atan2(-S, -C)`` is ``atan2(sqrt(3) (l2 + l3 - 2 l1), 3 (l2 - l3))``;
+``tests/test_hardware_sensing.py`` checks both. Equal lengths give ``k`` of the order of
+the rounding error (a straight section has no bending plane: ``phi`` is 0 where ``k`` is
+exactly 0 and meaningless below ~1e-12 1/m).
 
 The planar task needs the signed in-plane curvature ``k cos phi = -2/3 C / (s d)``; the
 out-of-plane part ``k sin phi = -2/3 S / (s d)`` must stay near 0 (the two actuators at
@@ -59,14 +64,11 @@ def section_config(l: np.ndarray, radius: np.ndarray, psi: np.ndarray = PSI
     """``(s, k, phi)`` each ``(..., n)`` from lengths ``(..., n, 3)``; ``k >= 0``,
     ``phi`` in ``(-pi, pi]`` (0 where ``k == 0``)."""
     l = np.asarray(l, float)
-    l1, l2, l3 = l[..., 0], l[..., 1], l[..., 2]
-    total = l1 + l2 + l3
-    d = np.asarray(radius, float)
-    quad = np.maximum(l1 * l1 + l2 * l2 + l3 * l3 - l1 * l2 - l1 * l3 - l2 * l3, 0.0)
-    k = 2.0 * np.sqrt(quad) / (d * total)
-    c, s_h = _harmonics(l, psi)
+    s = l.sum(axis=-1) / 3.0
+    c, s_h = _harmonics(l - s[..., None], psi)
+    k = 2.0 / 3.0 * np.hypot(c, s_h) / (np.asarray(radius, float) * s)
     phi = np.where(k > 0, np.arctan2(-s_h, -c), 0.0)
-    return total / 3.0, k, phi
+    return s, k, phi
 
 
 def planar_config(l: np.ndarray, radius: np.ndarray, psi: np.ndarray = PSI
@@ -75,7 +77,7 @@ def planar_config(l: np.ndarray, radius: np.ndarray, psi: np.ndarray = PSI
     ``k cos phi``, and the out-of-plane curvature ``k sin phi (..., n)``."""
     l = np.asarray(l, float)
     s = l.sum(axis=-1) / 3.0
-    c, s_h = _harmonics(l, psi)
+    c, s_h = _harmonics(l - s[..., None], psi)
     sd = s * np.asarray(radius, float)
     q = np.empty(l.shape[:-2] + (2 * l.shape[-2],))
     q[..., 0::2] = s

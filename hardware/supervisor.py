@@ -182,9 +182,14 @@ class SafetySupervisor:
         self.watchdog.start(now)
         self.event(now, "preflight_start" if suppressed else "run_start")
 
-    def emergency(self, now: float, reason: str) -> Decision:
-        """Vent at once (Ctrl-C, an exception, close): the decision to send, repeatedly."""
-        self.trip(now, "interrupt", reason)
+    def emergency(self, now: float, reason: str, kind: str = "interrupt") -> Decision:
+        """Vent at once: the decision to send, repeatedly. ``kind`` ``"interrupt"`` (Ctrl-C,
+        an exception: a trip) or ``"shutdown"`` (the normal end of a run: an event)."""
+        if kind == "interrupt":
+            self.trip(now, "interrupt", reason)
+        elif not self.safe:
+            self.safe, self.safe_reason = True, f"{kind}: {reason}"
+            self.event(now, kind, reason)
         self._hold_allowed = False
         return Decision(Mode.VENT, self.reg.v_vent.copy(), Flag.SAFE | Flag.INTERRUPT)
 

@@ -152,3 +152,22 @@ def test_the_cli_reports_a_missing_config_and_a_bad_set(tmp_path, capsys):
                  "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "zigzag" in err[0]
+
+
+def test_rl_zoo3_trains_a_shipped_config(tmp_path):
+    """rl-zoo3 reads our file as is (the octarm block ignored), the residual included."""
+    import subprocess
+    import sys
+
+    from octarm_gym.config import config_path
+
+    conf = config_path("agents/ppo_residual_tracking.yml")
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--gym-packages", "octarm_gym", "--env",
+           "OctArm/ConfigTracking-v0", "--algo", "ppo", "--conf-file", str(conf), "-n", "256",
+           "-f", str(tmp_path), "--seed", "0", "--eval-freq", "-1",
+           "-params", "n_envs:2", "n_steps:64", "batch_size:64"]
+    out = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "ResidualAction" in out.stdout  # rl-zoo3 printed the env_wrapper it applied
+    saved = list(tmp_path.glob("ppo/OctArm-ConfigTracking-v0_*/OctArm-ConfigTracking-v0.zip"))
+    assert len(saved) == 1

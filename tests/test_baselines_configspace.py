@@ -319,7 +319,7 @@ def test_reproduce_chapter3_command(tmp_path, monkeypatch, capsys):
     (out / "summary.json").write_text(json.dumps({"chapter9": {"kept": True}}))
     parser = argparse.ArgumentParser()
     cmd.add_arguments(parser)
-    args = parser.parse_args(["chapter3", "--out", str(out), "--quick"])
+    args = parser.parse_args(["chapter3", "--out", str(out), "--quick", "--force"])
     assert cmd.run(args) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["chapter9"] == {"kept": True}        # merged, not overwritten

@@ -79,7 +79,7 @@ def test_invalid_configs_fail_at_load(registry):
         parse_config(fake_config(quick={"scenarios": ["windy"]}), registry)
     with pytest.raises(ValueError, match=r"quick: unknown key\(s\) \['workers'\]"):
         parse_config(fake_config(quick={"workers": 2}), registry)
-    with pytest.raises(ValueError, match="episode_seconds must be a number > 0"):
+    with pytest.raises(ValueError, match="episode_seconds must be a finite number > 0"):
         parse_config(fake_config(episode_seconds=0), registry)
     bad = fake_config()
     bad["comparisons"]["p_vs_zero"]["policies"] = ["zero", "ppo"]

@@ -86,3 +86,4 @@ quanser:
     - {type: q8_usb, id: "0", analog_out: [0, 1, 2, 3, 4, 5, 6, 7], encoders: [0, 1, 2, 3, 4, 5, 6, 7]}
     - {type: q2_usb, id: "0", analog_out: [0], encoders: [0]}
   watchdog_s: 0.1          # board watchdog: analog outputs go to v_vent if not reloaded
+  idle: bias               # outputs at open: bias (rest shape) or vent

@@ -44,6 +44,9 @@ COMMANDS: dict[str, tuple[str, str]] = {
                  "the leaderboard metrics of one policy (a trained run, an ONNX file, a baseline)"),
     "export": ("octarm_gym.apps.commands.export",
                "export a trained run's policy as ONNX (or TorchScript)"),
+    "deploy": ("octarm_gym.apps.commands.deploy",
+               "run a policy on the OctArm rig or its emulator (pre-flight, safety, run log)"),
+    "hardware": ("octarm_gym.apps.commands.hardware", "the OctArm rig emulator and run-log replay"),
 }
 
 

@@ -18,8 +18,10 @@ from contextlib import contextmanager
 __all__ = ["UsageError", "user_input", "describe"]
 
 
-class UsageError(Exception):
-    """Something the user asked for is wrong; the message says what (one line)."""
+class UsageError(ValueError):
+    """Something the user asked for is wrong; the message says what (one line).
+
+    A ValueError, so that code catching the ``ValueError`` of bad input still catches it."""
 
     def __init__(self, message: str) -> None:
         super().__init__(" ".join(str(message).split()))  # one line, whatever the source

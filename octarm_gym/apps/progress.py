@@ -16,17 +16,11 @@ def progress_bar(enabled: bool = True, console: Any = None) -> Any:
 
     ``console``: where to draw (default: a console on stderr); ``enabled=False``: silent.
     """
+    from rich import progress as rp
     from rich.console import Console
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
 
-    return Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
-                    TimeElapsedColumn(), TextColumn("eta"), TimeRemainingColumn(),
-                    console=console if console is not None else Console(stderr=True),
-                    disable=not enabled, transient=False)
+    return rp.Progress(rp.TextColumn("[bold]{task.description}"), rp.BarColumn(),
+                       rp.MofNCompleteColumn(), rp.TimeElapsedColumn(), rp.TextColumn("eta"),
+                       rp.TimeRemainingColumn(),
+                       console=console if console is not None else Console(stderr=True),
+                       disable=not enabled, transient=False)

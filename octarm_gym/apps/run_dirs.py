@@ -21,14 +21,27 @@ import os
 import tempfile
 from datetime import datetime
 from pathlib import Path
+from typing import Any
 
-__all__ = ["STAMP_FORMAT", "LATEST", "reserve_run_dir", "update_latest", "resolve_latest"]
+__all__ = ["STAMP_FORMAT", "LATEST", "add_output_arguments", "reserve_run_dir", "update_latest",
+           "resolve_latest"]
 
 STAMP_FORMAT = "%Y-%m-%dT%H%M%S"
 LATEST = "latest"
 MAX_SAME_SECOND = 10_000
 
 log = logging.getLogger(__name__)
+
+
+def add_output_arguments(parser: Any, default: str, example: str) -> None:
+    """``--out ROOT`` (default ``default``) and ``--force`` of a command writing run folders;
+    ``example``: a run folder to name in ``--force``'s help, e.g. ``results/latest``."""
+    parser.add_argument("--out", type=Path, default=Path(default), metavar="DIR",
+                        help="root folder: each run writes into a new timestamped folder of "
+                             f"it, DIR/latest points at the newest (default: {default}/)")
+    parser.add_argument("--force", action="store_true",
+                        help=f"write into --out itself (a run folder, e.g. {example}), "
+                             "replacing the files this run writes")
 
 
 def _check_writable(folder: Path, option: str) -> None:

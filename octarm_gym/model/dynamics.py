@@ -5,17 +5,21 @@ Equations of motion in the form of thesis (3.3)::
     M(q) qdd + C(q, qd) qd + G(q) + B(q) + E(q) + D qd = tau
 
 with ``q = [s1, k1, s2, k2, ...]``. Mass is distributed uniformly over each section's
-material coordinate ``u``; ``M`` and ``C`` are Gauss-Legendre integrals of ``J^T J`` and
-``J^T Jdot`` over the backbone, so ``M`` is symmetric positive definite and ``Mdot - 2C`` is
-exactly skew-symmetric (thesis Remark 3). All methods take a leading batch dimension.
+material coordinate ``u``; ``M`` and ``C`` are the integrals of ``J^T J`` and ``J^T Jdot``
+over the backbone, so ``M`` is symmetric positive definite and ``Mdot - 2C`` is exactly
+skew-symmetric (thesis Remark 3). By default the integrals are done in closed form
+(:mod:`._pcc_closed_form`); ``n_nodes=N`` selects the Gauss-Legendre reference kernel
+(:mod:`._pcc_kernels`) instead. All methods take a leading batch dimension.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
+from octarm_gym.model import _pcc_closed_form as CF
 from octarm_gym.model import _pcc_kernels as K
 from octarm_gym.model.batching import broadcast_batch
 from octarm_gym.model.params import PlanarParams, default_params
@@ -23,6 +27,9 @@ from octarm_gym.model.params import PlanarParams, default_params
 INTEGRATORS = {"rk4": 0, "semi_implicit_euler": 1}
 STATUS_REASONS = {K.STATUS_OK: None, K.STATUS_NONFINITE: "non-finite state (diverged)",
                   K.STATUS_DEGENERATE: "degenerate configuration (mass matrix not positive definite)"}
+# batches at least this large (rows x steps for the integrator) run on all numba threads
+_PARALLEL_MIN_FD_ROWS = 256
+_PARALLEL_MIN_STEP_WORK = 2000
 
 
 def gauss_legendre_unit(n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
@@ -33,15 +40,28 @@ def gauss_legendre_unit(n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
     return 0.5 * (x + 1.0), 0.5 * w
 
 
+@dataclass(frozen=True)
+class DynamicsTerms:
+    """The model terms of a state, batched like its inputs.
+
+    ``M (..., 2n, 2n)`` the inertia matrix; ``h (..., 2n)`` everything but ``M qdd``:
+    ``C qd + G + B + E + D qd`` (thesis (3.3), the ``N~`` of (5.1)); ``C (..., 2n, 2n)`` the
+    centripetal-Coriolis matrix if it was asked for, else None."""
+
+    M: np.ndarray
+    h: np.ndarray
+    C: np.ndarray | None = None
+
+
 @dataclass
 class _Terms:
     """All Lagrangian terms of a flattened batch ``(B, ...)`` and its leading shape."""
 
     lead: tuple[int, ...]
-    Q: np.ndarray
     QD: np.ndarray
     M: np.ndarray
-    C: np.ndarray
+    C: np.ndarray | None
+    h: np.ndarray
     G: np.ndarray
     B: np.ndarray
     E: np.ndarray
@@ -53,35 +73,52 @@ class _Terms:
         return arr.reshape(self.lead + arr.shape[1:])
 
 
+def _is_state(x: object, n: int) -> bool:
+    """True for a C-contiguous float64 array of shape ``(n,)`` (the one-state fast path)."""
+    return (type(x) is np.ndarray and x.shape == (n,) and x.dtype == np.float64
+            and x.flags.c_contiguous)
+
+
 class PlanarPCC:
     """The planar n-section PCC arm of MODEL.md section 3 (default: 3 OctArm-like sections).
 
     Args:
         params: physical parameters (default: ``configs/model/octarm.yaml``).
-        n_nodes: Gauss-Legendre nodes per section for the mass integrals (8 gives ~1e-12
-            relative accuracy for bend angles up to 4 rad; see ``tests/test_dynamics.py``).
+        n_nodes: None (default) for the closed-form section integrals (exact; agree with a
+            48-node quadrature to ~1e-13 relative, ``tests/test_dynamics_closed_form.py``), or
+            the number of Gauss-Legendre nodes per section of the reference kernel (8 gives
+            ~1e-10 relative accuracy for bend angles up to 4 rad; ``tests/test_dynamics.py``).
     """
 
-    def __init__(self, params: PlanarParams | None = None, n_nodes: int = 8) -> None:
+    def __init__(self, params: PlanarParams | None = None, n_nodes: int | None = None) -> None:
         self.params = params if params is not None else default_params()
-        self.n_nodes = int(n_nodes)
-        self._nodes, self._weights = gauss_legendre_unit(self.n_nodes)
+        self.n_nodes = None if n_nodes is None else int(n_nodes)
         p = self.params
-        self._inertia = np.ascontiguousarray(p.radius ** 2 / 4.0)
-        self._args = (np.ascontiguousarray(p.mass), self._inertia,
-                      np.ascontiguousarray(p.gravity), np.ascontiguousarray(p.ke),
-                      np.ascontiguousarray(p.kb), np.ascontiguousarray(p.s0))
         self._damping = np.ascontiguousarray(p.damping)
+        self._n = p.n_dof
+        self._pk = CF.pack_params(p.mass, p.radius, p.ke, p.kb, p.s0, p.damping_s, p.damping_k,
+                                  p.gravity)
+        if self.n_nodes is not None:
+            self._nodes, self._weights = gauss_legendre_unit(self.n_nodes)
+            self._args = (np.ascontiguousarray(p.mass), np.ascontiguousarray(p.radius ** 2 / 4.0),
+                          np.ascontiguousarray(p.gravity), np.ascontiguousarray(p.ke),
+                          np.ascontiguousarray(p.kb), np.ascontiguousarray(p.s0))
 
     @property
     def n_dof(self) -> int:
         return self.params.n_dof
 
+    @property
+    def kernel(self) -> str:
+        """``"closed_form"`` or ``"quadrature"``."""
+        return "closed_form" if self.n_nodes is None else "quadrature"
+
     def __repr__(self) -> str:
-        return f"PlanarPCC(n_sections={self.params.n_sections}, n_nodes={self.n_nodes})"
+        nodes = "" if self.n_nodes is None else f", n_nodes={self.n_nodes}"
+        return f"PlanarPCC(n_sections={self.params.n_sections}{nodes})"
 
     # ------------------------------------------------------------------ terms
-    def _terms(self, q: np.ndarray, qd: np.ndarray | None = None) -> _Terms:
+    def _terms(self, q: np.ndarray, qd: np.ndarray | None = None, want_C: bool = False) -> _Terms:
         n = self.n_dof
         if qd is None:
             (Q,), lead = broadcast_batch((q, n, "q"))
@@ -89,11 +126,26 @@ class PlanarPCC:
         else:
             (Q, QD), lead = broadcast_batch((q, n, "q"), (qd, n, "qd"))
         B = Q.shape[0]
-        t = _Terms(lead, Q, QD, np.empty((B, n, n)), np.empty((B, n, n)), np.empty((B, n)),
-                   np.empty((B, n)), np.empty((B, n)), np.empty(B), np.empty(B))
-        K.terms_batch(Q, QD, *self._args, self._nodes, self._weights,
-                      t.M, t.C, t.G, t.B, t.E, t.V_gravity, t.V_elastic)
-        return t
+        M = np.empty((B, n, n))
+        if self.n_nodes is None:
+            C = np.empty((B, n, n)) if want_C else np.empty((0, n, n))
+            vec = np.empty((B, 5, n))
+            pot = np.empty((B, 2))
+            CF.terms_batch(Q, QD, self._pk, want_C, M, C, vec, pot)
+            return _Terms(lead, QD, M, C if want_C else None, vec[:, 0], vec[:, 2], vec[:, 3],
+                          vec[:, 4], pot[:, 0], pot[:, 1])
+        C, G, Bf, E = np.empty((B, n, n)), np.empty((B, n)), np.empty((B, n)), np.empty((B, n))
+        Vg, Ve = np.empty(B), np.empty(B)
+        K.terms_batch(Q, QD, *self._args, self._nodes, self._weights, M, C, G, Bf, E, Vg, Ve)
+        h = np.einsum("bij,bj->bi", C, QD) + G + Bf + E + QD * self._damping
+        return _Terms(lead, QD, M, C, h, G, Bf, E, Vg, Ve)
+
+    def terms(self, q: np.ndarray, qd: np.ndarray, coriolis: bool = False) -> DynamicsTerms:
+        """``M`` and ``h = C qd + G + B + E + D qd`` (and ``C`` if ``coriolis``) in one model
+        evaluation: what a controller needs per step, thesis (3.3). Shapes as
+        :class:`DynamicsTerms`, leading batch shape of ``q`` and ``qd`` broadcast."""
+        t = self._terms(q, qd, want_C=coriolis)
+        return DynamicsTerms(t.shaped("M"), t.shaped("h"), t.shaped("C") if coriolis else None)
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Inertia matrix ``M(q)``, ``(..., 2n, 2n)``, symmetric positive definite."""
@@ -102,7 +154,7 @@ class PlanarPCC:
     def coriolis_matrix(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Centripetal-Coriolis matrix ``C(q, qd)`` (``N`` of thesis (3.3)), ``(..., 2n, 2n)``;
         ``qd^T (Mdot - 2C) qd = 0`` (thesis (3.4))."""
-        return self._terms(q, qd).shaped("C")
+        return self._terms(q, qd, want_C=True).shaped("C")
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Gravity forces ``G(q) = -sum m_i int J^T g du``, ``(..., 2n)``."""
@@ -130,30 +182,40 @@ class PlanarPCC:
 
     def nonlinear_forces(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Everything but ``M qdd``: ``C qd + G + B + E + D qd`` (the ``N~`` of thesis (5.1))."""
-        t = self._terms(q, qd)
-        h = np.einsum("bij,bj->bi", t.C, t.QD) + t.G + t.B + t.E + t.QD * self._damping
-        return h.reshape(t.lead + (self.n_dof,))
+        return self._terms(q, qd).shaped("h")
 
     # ------------------------------------------------------------------ dynamics
     def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Accelerations ``qdd = M^-1 (tau - C qd - G - B - E - D qd)``, ``(..., 2n)``.
 
         Rows in a degenerate configuration (non-PD ``M``, e.g. ``s <= 0``) return NaN."""
-        n = self.n_dof
+        n = self._n
+        if self.n_nodes is None and _is_state(q, n) and _is_state(qd, n) and _is_state(tau, n):
+            return CF.forward_dynamics_one(q, qd, tau, self._pk)
         (Q, QD, TAU), lead = broadcast_batch((q, n, "q"), (qd, n, "qd"), (tau, n, "tau"))
         QDD = np.empty_like(Q)
-        K.forward_dynamics_batch(Q, QD, TAU, *self._args, self._damping, self._nodes,
-                                 self._weights, QDD)
+        if self.n_nodes is not None:
+            K.forward_dynamics_batch(Q, QD, TAU, *self._args, self._damping, self._nodes,
+                                     self._weights, QDD)
+        elif Q.shape[0] >= _PARALLEL_MIN_FD_ROWS and numba.get_num_threads() > 1:
+            CF.forward_dynamics_parallel(Q, QD, TAU, self._pk, QDD, numba.get_num_threads())
+        else:
+            CF.forward_dynamics_batch(Q, QD, TAU, self._pk, QDD)
         return QDD.reshape(lead + (n,))
 
     def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Generalized forces ``tau = M qdd + C qd + G + B + E + D qd``, thesis (3.3)."""
-        n = self.n_dof
+        n = self._n
+        if self.n_nodes is None and _is_state(q, n) and _is_state(qd, n) and _is_state(qdd, n):
+            return CF.inverse_dynamics_one(q, qd, qdd, self._pk)
         (Q, QD, QDD), lead = broadcast_batch((q, n, "q"), (qd, n, "qd"), (qdd, n, "qdd"))
-        t = self._terms(Q, QD)
-        tau = (np.einsum("bij,bj->bi", t.M, QDD) + np.einsum("bij,bj->bi", t.C, QD)
-               + t.G + t.B + t.E + QD * self._damping)
-        return tau.reshape(lead + (n,))
+        if self.n_nodes is None:
+            TAU = np.empty_like(Q)
+            CF.inverse_dynamics_batch(Q, QD, QDD, self._pk, TAU)
+        else:
+            t = self._terms(Q, QD)
+            TAU = np.einsum("bij,bj->bi", t.M, QDD) + t.h
+        return TAU.reshape(lead + (n,))
 
     # ------------------------------------------------------------------ energies
     def kinetic_energy(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
@@ -186,12 +248,21 @@ class PlanarPCC:
             raise ValueError(f"dt must be a positive number, got {dt}")
         if int(n_steps) < 0:
             raise ValueError(f"n_steps must be >= 0, got {n_steps}")
-        n = self.n_dof
+        n = self._n
         (Q, QD, TAU), lead = broadcast_batch((q, n, "q"), (qd, n, "qd"), (tau, n, "tau"))
         Q, QD = Q.copy(), QD.copy()
         status = np.zeros(Q.shape[0], dtype=np.int64)
-        status[~(np.isfinite(Q).all(axis=1) & np.isfinite(QD).all(axis=1)
-                 & np.isfinite(TAU).all(axis=1))] = K.STATUS_NONFINITE
-        K.integrate_batch(Q, QD, TAU, float(dt), int(n_steps), INTEGRATORS[method],
-                          *self._args, self._damping, self._nodes, self._weights, status)
+        if self.n_nodes is not None:
+            status[~(np.isfinite(Q).all(axis=1) & np.isfinite(QD).all(axis=1)
+                     & np.isfinite(TAU).all(axis=1))] = K.STATUS_NONFINITE
+            K.integrate_batch(Q, QD, TAU, float(dt), int(n_steps), INTEGRATORS[method],
+                              *self._args, self._damping, self._nodes, self._weights, status)
+        elif (Q.shape[0] > 1 and Q.shape[0] * int(n_steps) >= _PARALLEL_MIN_STEP_WORK
+              and numba.get_num_threads() > 1):
+            CF.integrate_parallel(Q, QD, TAU, self._pk, float(dt), int(n_steps),
+                                  INTEGRATORS[method], status,
+                                  min(Q.shape[0], numba.get_num_threads()))
+        else:  # non-finite inputs are flagged by the kernel
+            CF.integrate_batch(Q, QD, TAU, self._pk, float(dt), int(n_steps),
+                               INTEGRATORS[method], status)
         return Q.reshape(lead + (n,)), QD.reshape(lead + (n,)), status.reshape(lead)

@@ -57,9 +57,13 @@ def check_export(run_dir: Path, path: Path, fmt: str, checkpoint: str,
         if fmt == "onnx":
             got, _ = load_policy(path, env).predict(obs)
         else:
+            import warnings
+
             import torch
 
-            module = torch.jit.load(str(path))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", DeprecationWarning)  # torch.jit, torch >= 2.9
+                module = torch.jit.load(str(path))
             got = module(torch.as_tensor(obs)).numpy()
             if ref.residual is not None:
                 got = ref.residual.combine(got, ref.residual.base_action(obs))

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from octarm_gym.apps.errors import UsageError, user_input
+from octarm_gym.apps.run_dirs import add_output_arguments
 
 NAME = "leaderboard"
 log = logging.getLogger(__name__)
@@ -38,14 +39,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="simulated seconds per episode")
     parser.add_argument("--workers", type=int, metavar="K",
                         help="worker processes (default: min(2, cpu count))")
-    parser.add_argument("--out", default="results", metavar="DIR",
-                        help="root folder: each run writes into a new timestamped folder of "
-                             "it, DIR/latest points at the newest (default: results/)")
+    add_output_arguments(parser, "results", "results/latest")
     parser.add_argument("--quick", action="store_true",
                         help="the config's quick profile: a few seconds per task")
-    parser.add_argument("--force", action="store_true",
-                        help="write into --out itself (e.g. results/latest), replacing its "
-                             "files")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--runs", nargs="+", metavar="DIR",
                         help="add trained agents: run directories of octarm train (or folders "

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from octarm_gym.apps.errors import UsageError, user_input
+from octarm_gym.apps.run_dirs import add_output_arguments
 
 NAME = "reproduce"
 HELP = "re-run the thesis simulation studies and write their figures"
@@ -32,14 +33,10 @@ log = logging.getLogger(__name__)
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("chapter", choices=CHOICES,
                         help="which chapter's studies to re-run ('all': every chapter)")
-    parser.add_argument("--out", type=Path, default=Path(DEFAULT_OUT), metavar="DIR",
-                        help="root folder: each run writes into a new timestamped folder of "
-                             f"it, DIR/latest points at the newest (default: {DEFAULT_OUT}/)")
+    add_output_arguments(parser, DEFAULT_OUT, f"{DEFAULT_OUT}/latest; the chapters not re-run "
+                         "keep their summary.json entries")
     parser.add_argument("--quick", action="store_true",
                         help="shorter simulations (a smoke test of the figures, not the numbers)")
-    parser.add_argument("--force", action="store_true",
-                        help="write into --out itself (e.g. DIR/latest), replacing the "
-                             "re-run chapters' figures and summary.json entries")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 

@@ -36,7 +36,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", dest="overrides", action="append", default=[],
                         metavar="KEY=VALUE",
                         help="override a config value (YAML), e.g. n_timesteps=2e5, "
-                             "env_kwargs.trajectory=steps, octarm.eval_freq=0; repeatable")
+                             "env_kwargs.trajectory=steps, octarm.eval_freq=0 (repeat --set for more)")
     parser.add_argument("--out", default=None, metavar="DIR",
                         help=f"root folder of the runs (default: {DEFAULT_ROOT}/<config>/); "
                              "with --resume or --force: the run directory itself")

@@ -23,6 +23,7 @@ Every unknown key or name raises a ValueError naming the valid ones, before any 
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -197,8 +198,9 @@ def _positive_int(value: Any, where: str) -> int:
 
 
 def _positive_float(value: Any, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
-        raise ValueError(f"{where} must be a number > 0, got {value!r}")
+    if (isinstance(value, bool) or not isinstance(value, (int, float))
+            or not (math.isfinite(value) and value > 0)):
+        raise ValueError(f"{where} must be a finite number > 0, got {value!r}")
     return float(value)
 
 

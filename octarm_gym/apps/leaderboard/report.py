@@ -335,7 +335,7 @@ def bar_chart(task: str, metric: str, rows: Sequence[dict[str, Any]],
             spread.append(n > 1 and m is not None and np.isfinite(lo[-1]))
         bars = ax.bar(xs, means, width, label=scenario)
         handles.append(Patch(facecolor=bars.patches[0].get_facecolor(), label=scenario))
-        for bar, xi, m, k, n in zip(bars.patches, xs, means, failed, n_eps):
+        for bar, xi, m, up, k, n in zip(bars.patches, xs, means, hi, failed, n_eps):
             if k > 0:
                 any_failed = True
                 bar.set_hatch(FAILED_HATCH)
@@ -343,7 +343,7 @@ def bar_chart(task: str, metric: str, rows: Sequence[dict[str, Any]],
                 bar.set_linewidth(0.5)
             if n == 0:
                 continue
-            y = m if np.isfinite(m) else 0.0
+            y = (m + (up if np.isfinite(up) else 0.0)) if np.isfinite(m) else 0.0  # above the bar
             if k > 0 or not np.isfinite(m):
                 text = f"{k}/{n} failed" if np.isfinite(m) else f"{k}/{n} failed, no value"
                 ax.annotate(text, (xi, max(y, 0.0)), xytext=(0, 2), textcoords="offset points",

@@ -48,7 +48,8 @@ def choose_task(agent_cfg: Any, lb_cfg: Any) -> str:
         if not fits:
             raise ValueError(f"octarm.eval_task: no leaderboard task fits the agent's env "
                              f"({agent_cfg.env_id}, control_dt {interface['control_dt']:g} s); "
-                             f"tasks are {list(lb_cfg.tasks)}")
+                             f"tasks are {list(lb_cfg.tasks)} (octarm.eval_freq=0 trains "
+                             f"without evaluation)")
         return fits[0]
     if task not in lb_cfg.tasks:
         raise ValueError(f"octarm.eval_task: unknown leaderboard task {task!r}; valid ones "

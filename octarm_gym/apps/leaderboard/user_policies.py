@@ -133,6 +133,17 @@ def _unique_name(base: str, registry: PolicyRegistry | None, taken: set[str]) ->
     return name
 
 
+def _label(path: Path) -> str:
+    """A policy name for a run: its folder's name (the root's for a timestamped run
+    folder, the run's for its ``policy.onnx``), or the ``.onnx`` file's stem."""
+    p = path.resolve()
+    if p.suffix == ".onnx":
+        if p.stem != "policy":
+            return p.stem
+        p = p.parent
+    return p.parent.name if re.match(r"^\d{4}-\d\d-\d\dT", p.name) else p.name
+
+
 def trained_entry(path: str | Path, cfg: Any = None, name: str | None = None,
                   checkpoint: str = "latest") -> PolicyEntry:
     """A ``kind: trained`` entry for a run directory or ``.onnx`` file; with a leaderboard
@@ -140,10 +151,7 @@ def trained_entry(path: str | Path, cfg: Any = None, name: str | None = None,
     p = resolve_run(path)
     interface, meta = _interface_and_meta(p)
     task_names = None if cfg is None else fitting_tasks(interface, cfg)
-    run_name = p.stem if p.suffix == ".onnx" else (p.name if p.name != "latest" else
-                                                   p.resolve().name)
-    parent = p.resolve().parent.name
-    label = name or (run_name if not re.match(r"^\d{4}-\d\d-\d\dT", run_name) else parent)
+    label = name or _label(p)
     desc = ", ".join(f"{k} {v}" for k, v in meta.items() if v is not None)
     return PolicyEntry(name=label, factory=functools.partial(make_trained, str(p),
                                                              checkpoint=checkpoint),

@@ -1,0 +1,84 @@
+"""Learned agents on the leaderboard: a trained run (``--runs``) and a user factory
+(``--policy module:callable``) rank beside the baselines on the same episodes (through the
+worker processes); ``octarm evaluate`` is the same code path; the training evaluator scores
+with the leaderboard's metrics beside the strongest baseline."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from agents_fakes import make_policy, tiny_config
+
+from octarm_gym.apps import cli
+from octarm_gym.apps.run_dirs import resolve_latest
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    from octarm_gym.agents.train import train
+
+    cfg = tiny_config("tracking", "ppo", steps=512)
+    return train(cfg, tmp_path_factory.mktemp("agent") / "my_agent", progress=False).run_dir
+
+
+def test_a_trained_run_and_a_user_policy_join_the_leaderboard(run_dir, tmp_path, capsys):
+    root = tmp_path / "results"
+    code = cli.main(["leaderboard", "--quick", "--tasks", "tracking_sines", "teleop",
+                     "--scenarios", "nominal", "--episode-seconds", "0.5",
+                     "--policies", "computed_torque_pd", "zero",
+                     "--runs", str(run_dir), "--policy", "agents_fakes:make_policy",
+                     "--out", str(root), "--workers", "2", "--no-progress"])
+    printed = capsys.readouterr().out
+    assert code == 0, printed
+    doc = json.loads((resolve_latest(root) / "leaderboard.json").read_text())
+    cells = {(r["task"], r["policy"]): r for r in doc["summary"]}
+    for policy in ("my_agent", "make_policy", "computed_torque_pd", "zero"):
+        assert ("tracking_sines", policy) in cells, policy
+    # the tracking agent is skipped on teleop (another task); the user factory applies to all
+    assert ("teleop", "my_agent") not in cells and ("teleop", "make_policy") in cells
+    kinds = doc["metadata"]["policies"]
+    assert kinds["my_agent"]["kind"] == "trained" and kinds["make_policy"]["kind"] == "user"
+    assert {"task": "teleop", "policy": "my_agent"} in doc["metadata"]["skipped_not_applicable"]
+    # the user policy is the constant 0: the same episodes as the zero baseline
+    user, zero = cells[("tracking_sines", "make_policy")], cells[("tracking_sines", "zero")]
+    assert user["metrics"]["return"]["mean"] == zero["metrics"]["return"]["mean"]
+    assert "my_agent" in printed and "make_policy" in printed
+
+    # octarm evaluate: the same plan and runner, the same numbers for the same episode
+    out = tmp_path / "eval.json"
+    assert cli.main(["evaluate", str(run_dir), "--task", "tracking_sines", "--episodes", "1",
+                     "--episode-seconds", "0.5", "--json", str(out), "--no-progress"]) == 0
+    row = json.loads(out.read_text())["rows"][0]
+    assert row["metrics"] == cells[("tracking_sines", "my_agent")]["metrics"]
+
+
+def test_evaluate_reports_why_a_run_does_not_fit(run_dir, capsys):
+    assert cli.main(["evaluate", str(run_dir), "--task", "tracking_thesis"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "control_dt" in err[0]  # trained at 100 Hz, the task is 1 kHz
+    assert cli.main(["evaluate", "no_such_policy", "--task", "tracking_sines"]) == 2
+    assert "no_such_policy" in capsys.readouterr().err
+    assert cli.main(["leaderboard", "--quick", "--policy", "agents_fakes:nope"]) == 2
+    assert "nope" in capsys.readouterr().err
+
+
+def test_the_training_evaluator_uses_the_leaderboard_beside_the_best_baseline(tmp_path):
+    from octarm_gym.apps.leaderboard.training_eval import LeaderboardEvaluator
+
+    cfg = tiny_config("tracking", "ppo", eval_task="tracking_sines", eval_episodes=1,
+                      eval_episode_seconds=0.5)
+    cache = tmp_path / "reference.json"
+    ev = LeaderboardEvaluator(cfg, cache=cache, workers=1)
+    assert ev.reference_name in ("computed_torque_pd", "sliding_mode_boundary_layer")
+    result = ev(make_policy)
+    assert {"return", "failure_rate", "rms_config_error", "ref_rms_config_error"} <= set(
+        result.metrics)
+    assert result.rank == (result.metrics["failure_rate"], result.metrics["rms_config_error"])
+    assert result.metrics["rms_config_error"] > result.metrics["ref_rms_config_error"]
+    assert ev.reference_name in result.summary
+    again = LeaderboardEvaluator(cfg, cache=cache, workers=1)  # from the cache
+    assert again.reference == ev.reference
+    bad = tiny_config("tracking", "ppo", eval_task="tracking_thesis")
+    with pytest.raises(ValueError, match="control_dt"):
+        LeaderboardEvaluator(bad)
