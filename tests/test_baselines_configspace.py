@@ -17,12 +17,12 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from octarm_gym.apps.reproduce.common import rollout
 from octarm_gym.baselines import BASELINES, baseline_tasks, make_baseline  # registers the envs
 from octarm_gym.baselines.base import BaselinePolicy
 from octarm_gym.envs.trajectories import thesis_sim
 from octarm_gym.model.dynamics import PlanarPCC
 from octarm_gym.model.params import default_params
-from octarm_gym.apps.reproduce.common import rollout
 
 ENV_ID = "OctArm/ConfigTracking-v0"
 MISMATCH = {"mass": 1.2, "ke": 1.2, "kb": 1.2}  # the plant of the robustness comparison

@@ -58,7 +58,7 @@ def test_terms_agree_with_quadrature_reference(models):
             np.testing.assert_array_equal(a.G, 0.0)
             continue
         assert _rel(getattr(a, name), getattr(b, name)) < 1e-12, name
-    np.testing.assert_array_equal(a.B + a.E, b.B + b.E)  # same elastic code
+    np.testing.assert_allclose(a.B + a.E, b.B + b.E, rtol=1e-14, atol=0)
     assert _rel(np.einsum("bij,bj->bi", a.C, QD), np.einsum("bij,bj->bi", b.C, QD)) < 1e-12
 
 

@@ -12,8 +12,8 @@ from scipy.optimize import lsq_linear
 
 import octarm_gym  # noqa: F401
 from octarm_gym.envs import trajectories as T
-from octarm_gym.model.actuation import PneumaticActuation, PneumaticParams
 from octarm_gym.envs.config import load_task_config
+from octarm_gym.model.actuation import PneumaticActuation, PneumaticParams
 from octarm_gym.model.params import default_params
 from octarm_gym.model.planar_kinematics import planar_jacobian, planar_tip
 from octarm_gym.model.spatial_kinematics import spatial_jacobian, spatial_tip

@@ -12,8 +12,13 @@ from octarm_gym.model import _spatial_kernels as S
 from octarm_gym.model.dynamics import PlanarPCC, gauss_legendre_unit
 from octarm_gym.model.params import PlanarParams
 from octarm_gym.model.planar_kinematics import planar_points
-from octarm_gym.model.spatial_dynamics import (SpatialPCC, from_thesis, rotate_about_base,
-                                               thesis_velocity_jacobian, to_thesis)
+from octarm_gym.model.spatial_dynamics import (
+    SpatialPCC,
+    from_thesis,
+    rotate_about_base,
+    thesis_velocity_jacobian,
+    to_thesis,
+)
 from octarm_gym.model.spatial_kinematics import spatial_backbone, spatial_tip
 
 PLANE = np.array([0, 1, 3, 4, 6, 7])      # (s, kx) of each section: the planar coordinates
@@ -341,7 +346,8 @@ def test_rotating_the_arm_about_the_base_axis_changes_no_energy(params):
         np.testing.assert_allclose(arm.tip(Xr), arm.tip(X) @ Rz.T, atol=1e-14)
     # off-axis gravity does see the rotation (the check is not vacuous)
     tilted = SpatialPCC(params, gravity=[3.0, 0.0, -9.81])
-    assert np.abs(tilted.potential_energy(rotate_about_base(X, 1.0)) - tilted.potential_energy(X)).max() > 1e-3
+    change = tilted.potential_energy(rotate_about_base(X, 1.0)) - tilted.potential_energy(X)
+    assert np.abs(change).max() > 1e-3
 
 
 def test_conversions_round_trip_and_keep_the_shape(sarm, params):

@@ -2,7 +2,7 @@
 # controller (thesis (4.5)-(4.20) with computed torque on top).
 OctArm/SelfMotion-v0:
   n_envs: 16
-  n_timesteps: !!float 5e5
+  n_timesteps: !!float 1e6
   policy: MlpPolicy
   normalize: true
   n_steps: 256

@@ -2,7 +2,7 @@
 # (teleop_feedback_linearization, (5.13)-(5.37)), at the leaderboard's 1 kHz.
 OctArm/Teleop-v0:
   n_envs: 16
-  n_timesteps: !!float 5e5
+  n_timesteps: !!float 1e6
   policy: MlpPolicy
   normalize: true
   n_steps: 256

@@ -6,7 +6,7 @@
 #       --algo ppo --conf-file configs/agents/ppo_residual_tracking.yml
 OctArm/ConfigTracking-v0:
   n_envs: 16
-  n_timesteps: !!float 5e5
+  n_timesteps: !!float 1e6
   policy: MlpPolicy
   normalize: true
   n_steps: 256                    # x 16 envs = 4096 steps per update

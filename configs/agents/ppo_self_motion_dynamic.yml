@@ -2,18 +2,18 @@
 # hold the tip while the shape moves to its goal. The leaderboard's self_motion_dynamic.
 OctArm/SelfMotion-v0:
   n_envs: 16
-  n_timesteps: !!float 6e5
+  n_timesteps: !!float 1e6
   policy: MlpPolicy
   normalize: true
   n_steps: 256
   batch_size: 1024
-  n_epochs: 5
-  gamma: 0.99
+  n_epochs: 10
+  gamma: 0.98
   gae_lambda: 0.95
-  learning_rate: !!float 3e-4
+  learning_rate: !!float 5e-4
   clip_range: 0.2
   ent_coef: 0.0
-  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-1.5)"
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-2.0)"
   env_kwargs:
     level: dynamic
 octarm:

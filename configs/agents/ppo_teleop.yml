@@ -3,18 +3,18 @@
 # at), so 10 s episodes are 10 000 steps: gamma 0.995 looks ~0.2 s ahead.
 OctArm/Teleop-v0:
   n_envs: 16
-  n_timesteps: !!float 6e5
+  n_timesteps: !!float 1e6
   policy: MlpPolicy
   normalize: true
   n_steps: 256
   batch_size: 1024
-  n_epochs: 5
+  n_epochs: 10
   gamma: 0.995
   gae_lambda: 0.95
-  learning_rate: !!float 3e-4
+  learning_rate: !!float 5e-4
   clip_range: 0.2
   ent_coef: 0.0
-  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-1.5)"
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-2.0)"
   env_kwargs:
     control_hz: 1000
 octarm:

@@ -5,19 +5,20 @@
 #       --algo ppo --conf-file configs/agents/ppo_tracking.yml
 OctArm/ConfigTracking-v0:
   n_envs: 16
-  n_timesteps: !!float 6e5
+  n_timesteps: !!float 1e6
   policy: MlpPolicy
   normalize: true                 # VecNormalize: observations and rewards
   n_steps: 256                    # x 16 envs = 4096 steps per update
   batch_size: 1024
-  n_epochs: 5
-  gamma: 0.99
+  n_epochs: 10
+  gamma: 0.98
   gae_lambda: 0.95
-  learning_rate: !!float 3e-4
+  learning_rate: !!float 5e-4
   clip_range: 0.2
   ent_coef: 0.0
   max_grad_norm: 0.5
-  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-1.0)"
+  # small exploration noise (std e^-2 = 0.14): full-scale actions leave the limits in ~30 ms
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-2.0)"
   env_kwargs:
     trajectory: sines
 octarm:

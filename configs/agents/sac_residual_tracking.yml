@@ -14,7 +14,7 @@ OctArm/ConfigTracking-v0:
   gradient_steps: 1
   gamma: 0.98
   tau: 0.01
-  learning_rate: !!float 1e-3
+  learning_rate: !!float 5e-4
   ent_coef: auto
   policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-2.0)"
   env_kwargs:

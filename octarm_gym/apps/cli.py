@@ -1,7 +1,7 @@
 """The ``octarm`` command line: one subcommand per module in ``octarm_gym.apps.commands``.
 
-Each command module defines ``NAME``, ``HELP``, ``add_arguments(parser)`` and ``run(args) -> int``;
-modules are imported only when their subcommand runs, so ``octarm --help`` stays fast.
+Each command module defines ``NAME``, ``HELP``, ``add_arguments(parser)`` and ``run(args) -> int``
+and imports its heavy dependencies inside ``run``, so that ``octarm --help`` stays fast.
 
 User errors, one rule for every command: whatever the user got wrong (a typo in a choice, a
 value of the wrong type, a missing or malformed config file, an output path that is a file

@@ -30,20 +30,15 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from octarm_gym.model._pcc_kernels import (
-    STATUS_DEGENERATE,
-    STATUS_NONFINITE,
-    STATUS_OK,
-    elastic_terms,
-)
+from octarm_gym.model._pcc_kernels import STATUS_DEGENERATE, STATUS_NONFINITE, STATUS_OK
 
 # packed per-section parameters, one row per section (see :func:`pack_params`)
 P_MASS, P_ROT, P_KE, P_KB, P_S0, P_DS, P_DK, P_GX, P_GZ = range(9)
 N_PACKED = 9
 
 _PHI_MAX = 6          # highest phi_p the moments need
-_PHI_BRANCH = 3.0     # |th| below: series for phi_6 and downward recursion; above: upward
-_PHI_TERMS = 11       # terms in th^2 of each (real, imaginary) series: error < 1e-16 at |th| < 3
+_PHI_BRANCH = 2.0    # |th| below: series for phi_6 and downward recursion; above: upward
+_PHI_TERMS = 9      # terms in th^2 of each (real, imaginary) series: error < 4e-15 / 6! at |th| < 2
 
 
 def _phi_series() -> tuple[np.ndarray, np.ndarray]:
@@ -63,14 +58,14 @@ def pack_params(mass: np.ndarray, radius: np.ndarray, ke: np.ndarray, kb: np.nda
                 s0: np.ndarray, damping_s: np.ndarray, damping_k: np.ndarray,
                 gravity: np.ndarray) -> np.ndarray:
     """All model parameters as one ``(n, N_PACKED)`` array: mass, rotary inertia per mass
-    ``r^2/4``, ``ke``, ``kb``, ``s0``, damping on ``s`` and ``k``, gravity ``(gX, gZ)``
-    (repeated on every row)."""
+    ``r^2/4``, ``ke``, the bending coefficient ``kb/s0``, ``s0``, damping on ``s`` and ``k``,
+    gravity ``(gX, gZ)`` (repeated on every row)."""
     n = np.asarray(mass).shape[0]
     pk = np.empty((n, N_PACKED))
     pk[:, P_MASS] = mass
     pk[:, P_ROT] = np.asarray(radius) ** 2 / 4.0
     pk[:, P_KE] = ke
-    pk[:, P_KB] = kb
+    pk[:, P_KB] = np.asarray(kb) / np.asarray(s0)
     pk[:, P_S0] = s0
     pk[:, P_DS] = damping_s
     pk[:, P_DK] = damping_k
@@ -136,14 +131,25 @@ def section_moments(th: float):
     return p0, psi1, chi1, eta1, Psi1, X1, H1, Psi2, X2, K, L1, L2
 
 
+@njit(cache=True, inline="always")
+def elastic_section(s: float, k: float, p: np.ndarray) -> tuple[float, float, float, float]:
+    """Extension force ``E_s``, bending forces ``B_s, B_k`` and elastic energy of one section
+    with packed parameters ``p``: the gradient of ``1/2 ke (s - s0)^2 + 1/2 (kb/s0) (s k)^2``
+    (MODEL.md 3, thesis (3.3))."""
+    c = p[P_KB]
+    ds = s - p[P_S0]
+    return (p[P_KE] * ds, c * s * k * k, c * s * s * k,
+            0.5 * p[P_KE] * ds * ds + 0.5 * c * (s * k) ** 2)
+
+
 @njit(cache=True)
 def sweep(q: np.ndarray, x: np.ndarray, y: np.ndarray, pk: np.ndarray, mode: int,
           M: np.ndarray, h: np.ndarray, G: np.ndarray, JP: np.ndarray, JT: np.ndarray) -> float:
     """One pass base -> tip over the sections.
 
-    ``mode`` 0: ``M`` and ``h = C(q, x) x + G`` (what the forward dynamics needs; ``y``
-    unused). ``mode`` 1: ``M``, ``h = C(q, x) y`` and ``G`` apart. ``mode`` 2: only
-    ``h = C(q, x) y``. Returns the gravitational potential (modes 0 and 1).
+    ``mode`` 0: ``M`` and ``h = C(q, x) x + G + B + E + D x``, all but ``M qdd`` (what the
+    forward and inverse dynamics need; ``y`` unused). ``mode`` 1: ``M``, ``h = C(q, x) y``
+    and ``G`` apart. ``mode`` 2: only ``h = C(q, x) y``. Returns the gravitational potential (modes 0 and 1).
 
     Section ``i`` moves with the body rates ``xi = (V, Omega, sd, thd)`` (base velocity in the
     base frame, base angular rate, own rates). Its kinetic energy is ``m/2 xi^T S xi``
@@ -239,6 +245,10 @@ def sweep(q: np.ndarray, x: np.ndarray, y: np.ndarray, pk: np.ndarray, mode: int
             h[r] += m * (JP[r].real * fV.real + JP[r].imag * fV.imag + JT[r] * wO)
         h[own] += m * (f1.real + k * wT)
         h[own + 1] += m * s * wT
+        if mode == 0:  # elastic and damping forces: h is all of C qd + G + B + E + D qd
+            Es, Bs, Bk, _ = elastic_section(s, k, pk[i])
+            h[own] += Es + Bs + pk[i, P_DS] * sx
+            h[own + 1] += Bk + pk[i, P_DK] * kx
         if mode == 1:
             g1 = gl * cPsi1
             g2 = gl * cX1
@@ -392,57 +402,40 @@ def ldl_solve(A: np.ndarray, b: np.ndarray, W: np.ndarray, out: np.ndarray) -> b
 # ---------------------------------------------------------------------------- one state
 @njit(cache=True)
 def alloc(n_dof: int):
-    """Workspace of one state: ``M, h, G, JP, JT, B, E, L, rhs``."""
+    """Workspace of one state: ``M (2n, 2n), h, G, JP (complex), JT, W (2n, 2n)``."""
     return (np.empty((n_dof, n_dof)), np.empty(n_dof), np.empty(n_dof),
-            np.empty(n_dof, np.complex128), np.empty(n_dof), np.empty(n_dof), np.empty(n_dof),
-            np.empty((n_dof, n_dof)), np.empty(n_dof))
+            np.empty(n_dof, np.complex128), np.empty(n_dof), np.empty((n_dof, n_dof)))
 
 
 @njit(cache=True, inline="always")
-def damping_coefficient(pk: np.ndarray, r: int) -> float:
-    """Viscous damping of coordinate ``r`` (``s`` even, ``k`` odd)."""
-    return pk[r // 2, P_DS] if r % 2 == 0 else pk[r // 2, P_DK]
-
-
-@njit(cache=True)
-def accel(q: np.ndarray, qd: np.ndarray, tau: np.ndarray, pk: np.ndarray, ws,
-          qdd: np.ndarray) -> bool:
-    """``qdd = M^-1 (tau - C qd - G - B - E - D qd)``, thesis (3.3), with the workspace
-    ``ws`` of :func:`alloc`. Returns False if ``M`` is not positive definite (a degenerate
-    state, e.g. ``s <= 0``)."""
-    M, h, G, JP, JT, Bv, Ev, W, rhs = ws
-    return _accel(q, qd, tau, pk, M, h, JP, JT, Bv, Ev, W, rhs, qdd)
-
-
-@njit(cache=True, inline="always")
-def _accel(q, qd, tau, pk, M, h, JP, JT, Bv, Ev, W, rhs, qdd) -> bool:
-    """:func:`accel` on unpacked workspace arrays (the form the loops call)."""
+def accel(q, qd, tau, pk, M, h, JP, JT, W, qdd) -> bool:
+    """``qdd = M^-1 (tau - C qd - G - B - E - D qd)``, thesis (3.3), on the workspace of
+    :func:`alloc`. Returns False if ``M`` is not positive definite (a degenerate state, e.g.
+    ``s <= 0``)."""
     sweep(q, qd, qd, pk, 0, M, h, h, JP, JT)
-    elastic_terms(q, pk[:, P_KE], pk[:, P_KB], pk[:, P_S0], Bv, Ev)
     for r in range(q.shape[0]):
-        rhs[r] = tau[r] - h[r] - Bv[r] - Ev[r] - damping_coefficient(pk, r) * qd[r]
-    return ldl_solve(M, rhs, W, qdd)
+        h[r] = tau[r] - h[r]
+    return ldl_solve(M, h, W, qdd)
 
 
 @njit(cache=True)
 def forward_dynamics_one(q: np.ndarray, qd: np.ndarray, tau: np.ndarray,
                          pk: np.ndarray) -> np.ndarray:
     """Accelerations of one state ``(2n,)``; NaN if ``M`` is not positive definite."""
+    M, h, G, JP, JT, W = alloc(q.shape[0])
     qdd = np.empty(q.shape[0])
-    if not accel(q, qd, tau, pk, alloc(q.shape[0]), qdd):
+    if not accel(q, qd, tau, pk, M, h, JP, JT, W, qdd):
         qdd[:] = np.nan
     return qdd
 
 
-@njit(cache=True)
-def _inverse_row(q, qd, qdd, pk, ws, tau) -> None:
+@njit(cache=True, inline="always")
+def _inverse(q, qd, qdd, pk, M, h, JP, JT, tau) -> None:
     """``tau = M qdd + C qd + G + B + E + D qd`` of one state, thesis (3.3)."""
-    M, h, G, JP, JT, Bv, Ev, L, rhs = ws
-    sweep(q, qd, qd, pk, 0, M, h, G, JP, JT)
-    elastic_terms(q, pk[:, P_KE], pk[:, P_KB], pk[:, P_S0], Bv, Ev)
+    sweep(q, qd, qd, pk, 0, M, h, h, JP, JT)
     n_dof = q.shape[0]
     for r in range(n_dof):
-        acc = h[r] + Bv[r] + Ev[r] + damping_coefficient(pk, r) * qd[r]
+        acc = h[r]
         for c in range(n_dof):
             acc += M[r, c] * qdd[c]
         tau[r] = acc
@@ -452,17 +445,18 @@ def _inverse_row(q, qd, qdd, pk, ws, tau) -> None:
 def inverse_dynamics_one(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
                          pk: np.ndarray) -> np.ndarray:
     """Generalized forces of one state ``(2n,)``, thesis (3.3)."""
+    M, h, G, JP, JT, W = alloc(q.shape[0])
     tau = np.empty(q.shape[0])
-    _inverse_row(q, qd, qdd, pk, alloc(q.shape[0]), tau)
+    _inverse(q, qd, qdd, pk, M, h, JP, JT, tau)
     return tau
 
 
 # ---------------------------------------------------------------------------- batches
 @njit(cache=True)
 def _fd_rows(Q, QD, TAU, pk, QDD, lo, hi) -> None:
-    M, h, G, JP, JT, Bv, Ev, W, rhs = alloc(Q.shape[1])
+    M, h, G, JP, JT, W = alloc(Q.shape[1])
     for b in range(lo, hi):
-        if not _accel(Q[b], QD[b], TAU[b], pk, M, h, JP, JT, Bv, Ev, W, rhs, QDD[b]):
+        if not accel(Q[b], QD[b], TAU[b], pk, M, h, JP, JT, W, QDD[b]):
             QDD[b, :] = np.nan
 
 
@@ -483,49 +477,23 @@ def forward_dynamics_parallel(Q, QD, TAU, pk, QDD, n_chunks) -> None:
 @njit(cache=True)
 def inverse_dynamics_batch(Q, QD, QDD, pk, TAU) -> None:
     """Batched inverse dynamics ``(B, 2n)``, thesis (3.3)."""
-    ws = alloc(Q.shape[1])
+    M, h, G, JP, JT, W = alloc(Q.shape[1])
     for b in range(Q.shape[0]):
-        _inverse_row(Q[b], QD[b], QDD[b], pk, ws, TAU[b])
-
-
-@njit(cache=True)
-def _rk4_step(q, v, tau, dt, pk, ws, k1q, k1v, k2v, k3v, k4v, qt, vt) -> bool:
-    """One classical RK4 step of ``(q, v)`` into ``(qt, vt)``; False if a stage is degenerate."""
-    ndof = q.shape[0]
-    ok = accel(q, v, tau, pk, ws, k1v)
-    for r in range(ndof):
-        k1q[r] = v[r]
-        qt[r] = q[r] + 0.5 * dt * v[r]
-        vt[r] = v[r] + 0.5 * dt * k1v[r]
-    ok &= accel(qt, vt, tau, pk, ws, k2v)
-    for r in range(ndof):  # k2q = vt
-        k1q[r] += 2.0 * vt[r]
-        qt[r] = q[r] + 0.5 * dt * vt[r]
-        vt[r] = v[r] + 0.5 * dt * k2v[r]
-    ok &= accel(qt, vt, tau, pk, ws, k3v)
-    for r in range(ndof):
-        k1q[r] += 2.0 * vt[r]
-        qt[r] = q[r] + dt * vt[r]
-        vt[r] = v[r] + dt * k3v[r]
-    ok &= accel(qt, vt, tau, pk, ws, k4v)
-    for r in range(ndof):
-        k1q[r] += vt[r]
-        qt[r] = q[r] + dt / 6.0 * k1q[r]
-        vt[r] = v[r] + dt / 6.0 * (k1v[r] + 2.0 * k2v[r] + 2.0 * k3v[r] + k4v[r])
-    return ok
+        _inverse(Q[b], QD[b], QDD[b], pk, M, h, JP, JT, TAU[b])
 
 
 @njit(cache=True)
 def _integrate_rows(Q, QD, TAU, pk, dt, n_steps, method, status, lo, hi) -> None:
+    """Rows ``lo..hi`` of :func:`integrate_batch`. RK4 runs its four stages through one
+    loop (one compiled copy of :func:`accel`), with the classical weights ``1, 2, 2, 1``."""
     ndof = Q.shape[1]
-    ws = alloc(ndof)
-    k1q = np.empty(ndof)
-    k1v = np.empty(ndof)
-    k2v = np.empty(ndof)
-    k3v = np.empty(ndof)
-    k4v = np.empty(ndof)
+    M, h, G, JP, JT, W = alloc(ndof)
+    a = np.empty(ndof)
     qt = np.empty(ndof)
     vt = np.empty(ndof)
+    sq = np.empty(ndof)
+    sv = np.empty(ndof)
+    n_stages = 4 if method == 0 else 1
     for b in range(lo, hi):
         q = Q[b]
         v = QD[b]
@@ -536,16 +504,33 @@ def _integrate_rows(Q, QD, TAU, pk, dt, n_steps, method, status, lo, hi) -> None
         if status[b] != STATUS_OK:
             continue
         for _ in range(n_steps):
-            if method == 0:
-                ok = _rk4_step(q, v, tau, dt, pk, ws, k1q, k1v, k2v, k3v, k4v, qt, vt)
-            else:  # semi-implicit Euler: velocity first, then position with the new velocity
-                ok = accel(q, v, tau, pk, ws, k1v)
+            ok = True
+            for r in range(ndof):
+                qt[r] = q[r]
+                vt[r] = v[r]
+                sq[r] = 0.0
+                sv[r] = 0.0
+            for stage in range(n_stages):
+                ok &= accel(qt, vt, tau, pk, M, h, JP, JT, W, a)
+                if method != 0:  # semi-implicit Euler: velocity first, then the position
+                    for r in range(ndof):
+                        vt[r] = v[r] + dt * a[r]
+                        qt[r] = q[r] + dt * vt[r]
+                    break
+                w = 1.0 if stage == 0 or stage == 3 else 2.0
+                c = dt if stage == 2 else 0.5 * dt
                 for r in range(ndof):
-                    vt[r] = v[r] + dt * k1v[r]
-                    qt[r] = q[r] + dt * vt[r]
+                    sq[r] += w * vt[r]
+                    sv[r] += w * a[r]
+                    qt[r] = q[r] + c * vt[r]
+                    vt[r] = v[r] + c * a[r]
             if not ok:
                 status[b] = STATUS_DEGENERATE
                 break
+            if method == 0:
+                for r in range(ndof):
+                    qt[r] = q[r] + dt / 6.0 * sq[r]
+                    vt[r] = v[r] + dt / 6.0 * sv[r]
             finite = True
             for r in range(ndof):
                 if not (math.isfinite(qt[r]) and math.isfinite(vt[r])):
@@ -585,16 +570,25 @@ def terms_batch(Q, QD, pk, want_C, Mo, Co, Vo, So) -> None:
     gravitational and elastic potentials; ``Co (B, 2n, 2n)`` the matrix ``C`` if ``want_C``
     (column ``c`` is ``C e_c``, one bilinear sweep each)."""
     ndof = Q.shape[1]
-    M, h, G, JP, JT, Bv, Ev, L, rhs = alloc(ndof)
+    M, h, G, JP, JT, W = alloc(ndof)
     e = np.zeros(ndof)
     for b in range(Q.shape[0]):
         q = Q[b]
         qd = QD[b]
         So[b, 0] = sweep(q, qd, qd, pk, 1, Mo[b], Vo[b, 1], Vo[b, 2], JP, JT)
-        So[b, 1] = elastic_terms(q, pk[:, P_KE], pk[:, P_KB], pk[:, P_S0], Vo[b, 3], Vo[b, 4])
-        for r in range(ndof):
-            Vo[b, 0, r] = (Vo[b, 1, r] + Vo[b, 2, r] + Vo[b, 3, r] + Vo[b, 4, r]
-                           + damping_coefficient(pk, r) * qd[r])
+        v_el = 0.0
+        for i in range(ndof // 2):
+            Es, Bs, Bk, Vi = elastic_section(q[2 * i], q[2 * i + 1], pk[i])
+            Vo[b, 3, 2 * i] = Bs
+            Vo[b, 3, 2 * i + 1] = Bk
+            Vo[b, 4, 2 * i] = Es
+            Vo[b, 4, 2 * i + 1] = 0.0
+            v_el += Vi
+        So[b, 1] = v_el
+        for i in range(ndof // 2):
+            for r in (2 * i, 2 * i + 1):
+                d = pk[i, P_DS] if r == 2 * i else pk[i, P_DK]
+                Vo[b, 0, r] = Vo[b, 1, r] + Vo[b, 2, r] + Vo[b, 3, r] + Vo[b, 4, r] + d * qd[r]
         if want_C:
             for c in range(ndof):
                 e[c] = 1.0
