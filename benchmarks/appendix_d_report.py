@@ -136,7 +136,8 @@ def main() -> None:
                           "tip_error_final_m": float(err[-1])}
             log.info("  feed-forward %s: %s", name, runs[name])
             if name != "AppendixD (PD)":
-                axes[0, ti].plot(*planar_tip(qs).T, label=f"{name} under PCC feed-forward")
+                axes[0, ti].plot(*planar_tip(qs).T, label=f"{name} under PCC feed-forward, "
+                                 f"{len(qs) - 1} ms")
         axes[0, ti].plot(*tip_ref.T, "k--", lw=1, label=f"desired {label}")
         axes[0, ti].set(title=f"tip paths, {label}", xlabel="X [m]", ylabel="Z [m]")
         axes[0, ti].axis("equal")
@@ -152,14 +153,33 @@ def main() -> None:
             scale = max(abs(en["E"][0]), 1e-12)
             free[name] = {**run, "energy_start_J": float(en["E"][0]),
                           "energy_change_max_rel": float(np.abs(en["E"] - en["E"][0]).max() / scale)}
-            for key, style in (("E", "-"), ("E_plus_bending_work", ":")):
-                if key not in en:
-                    continue
-                change = np.abs(en[key] - en[key][0]) / scale
-                free[name][f"{key}_change_max_rel"] = float(change.max())
-                what = "T + V" if key == "E" else "T + V + bending work"
-                axes[1, ti].loglog(tt[1:], np.maximum(change[1:], 1e-16), style, label=f"{name}: {what}")
+            for key in ("E", "E_plus_bending_work"):
+                if key in en:
+                    free[name][f"{key}_change_max_rel"] = float(np.abs(en[key] - en[key][0]).max() / scale)
+            if model is pcc:
+                change = np.abs(en["E"] - en["E"][0]) / scale
+                axes[1, ti].loglog(tt[1:], np.maximum(change[1:], 1e-16), label=f"{name}: T + V, dt {dt:g} s")
             log.info("  unforced %s: %s", name, free[name])
+        # the same unforced start with 100x finer steps: integration error or the model?
+        fine_dt = dt / 100
+        qs, qds, run = simulate(ad_lu, q[0], qd[0], np.zeros((round(0.03 / fine_dt), 6)), fine_dt)
+        en = energies(ad_lu, qs, qds, fine_dt)
+        scale = abs(en["E"][0])
+        early = slice(0, round(0.01 / fine_dt) + 1)  # the first 10 ms, before the rates explode
+        free["AppendixD (LU), fine steps"] = {
+            **run, "dt": fine_dt, "seconds_until_stop": run["steps"] * fine_dt,
+            "E_change_max_rel": float(np.abs(en["E"] - en["E"][0]).max() / scale),
+            "E_change_first_10ms_rel": float(np.abs(en["E"][early] - en["E"][0]).max() / scale),
+            "E_plus_bending_work_change_first_10ms_rel": float(
+                np.abs(en["E_plus_bending_work"][early] - en["E_plus_bending_work"][0]).max() / scale),
+            "rate_max_first_10ms": float(np.abs(qds[early]).max()),
+            "rate_max": float(np.abs(qds).max())}
+        log.info("  unforced AppendixD (LU), dt = %g: %s", fine_dt, free["AppendixD (LU), fine steps"])
+        tt = np.arange(len(qs)) * fine_dt
+        for key, what, style in (("E", "T + V", "-"), ("E_plus_bending_work", "T + V + bending work", ":")):
+            change = np.abs(en[key] - en[key][0]) / scale
+            axes[1, ti].loglog(tt[1:], np.maximum(change[1:], 1e-16), style,
+                               label=f"Appendix D (LU): {what}, dt {fine_dt:g} s")
         axes[1, ti].set(title=f"unforced, from the start of {label}", xlabel="t [s]",
                         ylabel="|E(t) - E(0)| / |E(0)|")
         axes[1, ti].legend(fontsize=7)

@@ -12,18 +12,18 @@ import numpy as np
 import pytest
 
 from octarm_gym.model import _pcc_closed_form as CF
-from octarm_gym.model.dynamics import PlanarPCC
+from octarm_gym.model.dynamics import PlanarPCC, section_load_forces
 
 
 def _states(rng: np.random.Generator, params, size: int) -> np.ndarray:
     """Lengths within the limits; per section a bend angle ``th = k s`` that is random in
-    ``[-2 pi, 2 pi]``, exactly 0, tiny (~1e-9), or near the series branch (|th| ~ 3)."""
+    ``[-2 pi, 2 pi]``, exactly 0, tiny (~1e-9), or at the series branch of the kernel."""
     s = rng.uniform(params.s_min, params.s_max, size=(size, params.n_sections))
     kind = rng.integers(0, 4, size=s.shape)
     th = np.select([kind == 0, kind == 1, kind == 2],
                    [rng.uniform(-2 * np.pi, 2 * np.pi, s.shape), np.zeros(s.shape),
                     1e-9 * rng.normal(size=s.shape)],
-                   rng.choice([-1.0, 1.0], s.shape) * (3.0 + 1e-3 * rng.normal(size=s.shape)))
+                   rng.choice([-1.0, 1.0], s.shape) * (CF._PHI_BRANCH + 1e-3 * rng.normal(size=s.shape)))
     return np.stack([s, th / s], axis=-1).reshape(size, -1)
 
 
@@ -75,9 +75,9 @@ def test_energies_and_dynamics_agree_with_quadrature_reference(models):
     # references differ from each other by ~3e-12; the backward error is at roundoff
     assert _rel(qdd, ref.forward_dynamics(Q, QD, TAU)) < 2e-11
     t = ref.terms(Q, QD)
-    scale = (np.abs(np.einsum("bij,bj->bi", t.M, qdd)).max(axis=1) + np.abs(t.h).max(axis=1)
-             + np.abs(TAU).max(axis=1))
-    assert (np.abs(ref.inverse_dynamics(Q, QD, qdd) - TAU).max(axis=1) / scale).max() < 1e-12
+    scale = (np.abs(t.M).max(axis=(1, 2)) * np.abs(qdd).max(axis=1) + np.abs(t.h).max(axis=1)
+             + np.abs(TAU).max(axis=1))  # backward error: |M| |qdd| + |h| + |tau|
+    assert (np.abs(ref.inverse_dynamics(Q, QD, qdd) - TAU).max(axis=1) / scale).max() < 1e-14
     QDD = rng.normal(size=Q.shape)
     assert _rel(cf.inverse_dynamics(Q, QD, QDD), ref.inverse_dynamics(Q, QD, QDD)) < 1e-12
 
@@ -94,13 +94,14 @@ def test_coriolis_is_symmetric_in_its_two_rates(arm, params):
 
 
 def test_phi_functions_match_their_series():
-    """``phi_p(i th) = sum_j (i th)^j / (j + p)!`` on both sides of the branch at |th| = 3."""
-    for th in (0.0, 1e-12, -1e-6, 0.7, -2.0, 3.0 - 1e-12, 3.0 + 1e-12, -3.5, 4.0):
+    """``phi_p(i th) = sum_j (i th)^j / (j + p)!`` on both sides of the kernel's series branch."""
+    b = CF._PHI_BRANCH
+    for th in (0.0, 1e-12, -1e-6, 0.7, -1.5, b - 1e-12, b + 1e-12, -b - 1e-12, -3.5, 4.0):
         got = CF.phi_functions(th)
         for p, value in enumerate(got):
             terms = [(1j * th) ** j / math.factorial(j + p) for j in range(60)]
             ref = complex(math.fsum(t.real for t in terms), math.fsum(t.imag for t in terms))
-            assert abs(value - ref) < 2e-16 * 4.0 ** 4 / math.factorial(p) + 1e-17, (th, p)
+            assert abs(value - ref) * math.factorial(p) < 1e-14, (th, p)
 
 
 def test_fast_paths_and_parallel_batches_are_bitwise_the_batch_kernel(arm, params):
@@ -115,12 +116,16 @@ def test_fast_paths_and_parallel_batches_are_bitwise_the_batch_kernel(arm, param
     np.testing.assert_array_equal(arm.forward_dynamics(Q[7], QD[7], TAU[7]), qdd[7])
     np.testing.assert_array_equal(arm.inverse_dynamics(Q[7], QD[7], qdd[7]),
                                   arm.inverse_dynamics(Q[7:8], QD[7:8], qdd[7:8])[0])
-    serial = [Q.copy(), QD.copy(), np.zeros(len(Q), np.int64)]
-    CF.integrate_batch(serial[0], serial[1], TAU, arm._pk, 1e-3, 20, 0, serial[2])
-    parallel = [Q.copy(), QD.copy(), np.zeros(len(Q), np.int64)]
-    CF.integrate_parallel(parallel[0], parallel[1], TAU, arm._pk, 1e-3, 20, 0, parallel[2], 2)
+    loads = rng.normal(size=(len(Q), 20, 3, 2))
+    serial = [Q.copy(), QD.copy(), np.zeros(len(Q), np.int64), np.empty_like(Q)]
+    CF.integrate_batch(serial[0], serial[1], TAU, loads, arm._pk, 1e-3, 20, 0, serial[2],
+                       serial[3])
+    parallel = [Q.copy(), QD.copy(), np.zeros(len(Q), np.int64), np.empty_like(Q)]
+    CF.integrate_parallel(parallel[0], parallel[1], TAU, loads, arm._pk, 1e-3, 20, 0,
+                          parallel[2], parallel[3], 2)
     for a, b in zip(serial, parallel):
         np.testing.assert_array_equal(a, b)
+    assert serial[2].any() and not serial[2].all()  # both frozen and moving rows compared
 
 
 def test_terms_is_one_evaluation_of_every_accessor(params):
@@ -137,3 +142,44 @@ def test_terms_is_one_evaluation_of_every_accessor(params):
          + arm.damping_forces(QD))
     np.testing.assert_allclose(t.h, h, rtol=1e-12, atol=1e-12 * np.abs(h).max())
     assert arm.terms(Q, QD).C is None
+
+
+@pytest.mark.parametrize("n_nodes", [None, 8])
+def test_step_loaded_is_a_zero_order_hold_of_the_load_forces(params, n_nodes):
+    """One call of ``step_loaded`` = one ``step`` per physics step with the loads' forces at
+    that step's initial configuration (bit for bit), and it reports their mean."""
+    arm = PlanarPCC(params, n_nodes=n_nodes)
+    rng = np.random.default_rng(5)
+    Q = _states(rng, params, 4)
+    Q[:, 1::2] = np.clip(Q[:, 1::2], -5.0, 5.0)
+    QD = rng.normal(size=Q.shape)
+    tau = rng.normal(size=Q.shape)
+    loads = 5.0 * rng.normal(size=(4, 10, 3, 2))
+    q, qd, status, applied = arm.step_loaded(Q, QD, loads, dt=1e-3, tau=tau)
+    q_ref, qd_ref, total = Q, QD, np.zeros_like(Q)
+    for j in range(10):
+        tau_j = tau + section_load_forces(q_ref, loads[:, j])
+        total += tau_j
+        q_ref, qd_ref, st = arm.step(q_ref, qd_ref, tau_j, dt=1e-3)
+        assert not st.any()
+    np.testing.assert_array_equal(q, q_ref)
+    np.testing.assert_array_equal(qd, qd_ref)
+    np.testing.assert_allclose(applied, total / 10, rtol=1e-13, atol=1e-13)
+    assert not status.any() and np.abs(q - Q).max() > 1e-4
+
+
+def test_section_loads_reproduce_the_actuator_map(params):
+    """``tau = A(q)^T (f - f_bias)`` of the three extensors = the forces of their net axial
+    force and bending moment."""
+    from octarm_gym.model.actuation import PneumaticActuation, PneumaticParams
+
+    act = PneumaticActuation(PneumaticParams.from_dict(
+        {"radius": 0.03, "area": 1e-3, "p_max": 4e5, "p_bias": 1e5, "time_constant": 0.05}, 3),
+        params.tau_max)
+    rng = np.random.default_rng(6)
+    q = _states(rng, params, 30)
+    F = rng.uniform(0.0, 400.0, size=(30, 3, 3))
+    df = F - act.params.f_bias[:, None]
+    tau = np.einsum("bnjc,bnj->bnc", act.moment_arms(q), df).reshape(30, 6)
+    np.testing.assert_allclose(section_load_forces(q, act.section_loads(F)), tau,
+                               rtol=1e-12, atol=1e-10)

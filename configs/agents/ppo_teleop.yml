@@ -14,7 +14,10 @@ OctArm/Teleop-v0:
   learning_rate: !!float 5e-4
   clip_range: 0.2
   ent_coef: 0.0
-  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-2.0)"
+  # tiny exploration: teleop_feedback_linearization rides on the s1 length limit, and white
+  # action noise of 0.5 % of tau_max at 1 kHz already ends its episodes within ~1 s
+  # ("left limits: s1 < s_min"); larger noise makes every training episode a crash
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-3.0)"
   env_kwargs:
     control_hz: 1000
 octarm:

@@ -37,8 +37,8 @@ P_MASS, P_ROT, P_KE, P_KB, P_S0, P_DS, P_DK, P_GX, P_GZ = range(9)
 N_PACKED = 9
 
 _PHI_MAX = 6          # highest phi_p the moments need
-_PHI_BRANCH = 2.0    # |th| below: series for phi_6 and downward recursion; above: upward
-_PHI_TERMS = 9      # terms in th^2 of each (real, imaginary) series: error < 4e-15 / 6! at |th| < 2
+_PHI_BRANCH = 2.0     # |th| below: series for phi_6 and downward recursion; above: upward
+_PHI_TERMS = 9        # terms in th^2 of each (real, imaginary) series; phi_p error < 4e-15/p!
 
 
 def _phi_series() -> tuple[np.ndarray, np.ndarray]:
@@ -79,7 +79,7 @@ def phi_functions(th: float) -> tuple[complex, complex, complex, complex, comple
                                       complex]:
     """``phi_0 .. phi_6`` at ``z = i th``; ``phi_0 = e^z``, ``phi_{p+1} = (phi_p - 1/p!)/z``.
 
-    Below ``|th| = 3`` the series of ``phi_6`` and the stable downward recursion
+    Below ``|th| = 2`` the series of ``phi_6`` and the stable downward recursion
     ``phi_p = z phi_{p+1} + 1/p!``; above, the upward recursion from ``e^{i th}``."""
     if abs(th) < _PHI_BRANCH:
         x = -th * th
@@ -144,7 +144,7 @@ def elastic_section(s: float, k: float, p: np.ndarray) -> tuple[float, float, fl
 
 @njit(cache=True)
 def sweep(q: np.ndarray, x: np.ndarray, y: np.ndarray, pk: np.ndarray, mode: int,
-          M: np.ndarray, h: np.ndarray, G: np.ndarray, JP: np.ndarray, JT: np.ndarray) -> float:
+          M: np.ndarray, h: np.ndarray, G: np.ndarray, J: np.ndarray) -> float:
     """One pass base -> tip over the sections.
 
     ``mode`` 0: ``M`` and ``h = C(q, x) x + G + B + E + D x``, all but ``M qdd`` (what the
@@ -155,8 +155,8 @@ def sweep(q: np.ndarray, x: np.ndarray, y: np.ndarray, pk: np.ndarray, mode: int
     base frame, base angular rate, own rates). Its kinetic energy is ``m/2 xi^T S xi``
     with ``S`` from the moments (MODEL.md 3, rotary inertia included), and a field of
     local accelerations ``A + B psi + C chi + D eta`` does the virtual work
-    ``Re(conj(dV) fV) + dOmega (s Im f1 + tO) + ds Re f1 + dth (s Im f2 + tT)``. ``JP``
-    (complex) and ``JT`` are workspace: the Jacobians of the section base's position (in the
+    ``Re(conj(dV) fV) + dOmega (s Im f1 + tO) + ds Re f1 + dth (s Im f2 + tT)``. ``J (3, 2n)``
+    is workspace: rows ``Re, Im`` of the Jacobian of the section base's position (in the
     base frame) and tangent angle, columns ``< 2i``; ``Jdot y`` enters through the base's
     bilinear Hessians ``HP``, ``HO`` carried along. ``h``, ``G``, ``M`` are overwritten
     (``G`` in mode 1, ``M`` in modes 0 and 1)."""
@@ -205,14 +205,14 @@ def sweep(q: np.ndarray, x: np.ndarray, y: np.ndarray, pk: np.ndarray, mode: int
             uk1 = s * s * X1.real
             uk2 = s * S_OT
             for c in range(own):
-                vr = JP[c].real
-                vi = JP[c].imag
-                oc = JT[c]
+                vr = J[0, c]
+                vi = J[1, c]
+                oc = J[2, c]
                 t0 = m * (vr - sb * oc)
                 t1 = m * (vi + sa * oc)
                 t2 = m * (sa * vi - sb * vr + S_OO * oc)
                 for r in range(c + 1):
-                    M[r, c] += JP[r].real * t0 + JP[r].imag * t1 + JT[r] * t2
+                    M[r, c] += J[0, r] * t0 + J[1, r] * t1 + J[2, r] * t2
                 M[c, own] += m * (vr * us0 + vi * us1 + oc * us2)
                 M[c, own + 1] += m * (vr * uk0 + vi * uk1 + oc * uk2)
             M[own, own] += m * (Psi2 + k * (2.0 * S_ST + k * S_TT))
@@ -242,7 +242,7 @@ def sweep(q: np.ndarray, x: np.ndarray, y: np.ndarray, pk: np.ndarray, mode: int
         wO = s * f1.imag + rho * (HO + 0.5 * Hth)
         wT = s * f2.imag + rho * (0.5 * HO + Hth / 3.0)
         for r in range(own):
-            h[r] += m * (JP[r].real * fV.real + JP[r].imag * fV.imag + JT[r] * wO)
+            h[r] += m * (J[0, r] * fV.real + J[1, r] * fV.imag + J[2, r] * wO)
         h[own] += m * (f1.real + k * wT)
         h[own + 1] += m * s * wT
         if mode == 0:  # elastic and damping forces: h is all of C qd + G + B + E + D qd
@@ -253,7 +253,7 @@ def sweep(q: np.ndarray, x: np.ndarray, y: np.ndarray, pk: np.ndarray, mode: int
             g1 = gl * cPsi1
             g2 = gl * cX1
             for r in range(own):
-                G[r] -= m * (JP[r].real * gl.real + JP[r].imag * gl.imag + JT[r] * s * g1.imag)
+                G[r] -= m * (J[0, r] * gl.real + J[1, r] * gl.imag + J[2, r] * s * g1.imag)
             G[own] -= m * (g1.real + k * s * g2.imag)
             G[own + 1] -= m * s * s * g2.imag
         if mode < 2:
@@ -265,11 +265,17 @@ def sweep(q: np.ndarray, x: np.ndarray, y: np.ndarray, pk: np.ndarray, mode: int
             HP = cez * (HP + B * psi1 + Cc * chi1 + D * eta1)
             rot = is_ * psi1
             for c in range(own):
-                JP[c] = cez * (JP[c] + rot * JT[c])
-            JP[own] = cez * (psi1 + is_ * k * chi1)
-            JP[own + 1] = cez * (is_ * s * chi1)
-            JT[own] = k
-            JT[own + 1] = s
+                jp = cez * (complex(J[0, c], J[1, c]) + rot * J[2, c])
+                J[0, c] = jp.real
+                J[1, c] = jp.imag
+            jp = cez * (psi1 + is_ * k * chi1)
+            J[0, own] = jp.real
+            J[1, own] = jp.imag
+            jp = cez * (is_ * s * chi1)
+            J[0, own + 1] = jp.real
+            J[1, own + 1] = jp.imag
+            J[2, own] = k
+            J[2, own + 1] = s
             Ox += tx
             Oy += ty
             HO += Hth
@@ -362,15 +368,13 @@ def _ldl6(A: np.ndarray, b: np.ndarray, out: np.ndarray) -> bool:
 
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def ldl_solve(A: np.ndarray, b: np.ndarray, W: np.ndarray, out: np.ndarray) -> bool:
     """Solve ``A x = b`` for symmetric positive definite ``A`` by ``A = L D L^T`` (returns
     False if ``A`` is not PD). Reads the lower triangle of ``A``; ``W (n, n)`` is workspace:
     ``L`` below its diagonal, ``L D`` (transposed) above it, ``1/D`` on it. No square
-    roots and one division per pivot."""
+    roots and one division per pivot (:func:`_ldl6` is the 6-DOF fast path)."""
     n = A.shape[0]
-    if n == 6:
-        return _ldl6(A, b, out)
     for i in range(n):
         for j in range(i):
             acc = A[i, j]
@@ -401,38 +405,47 @@ def ldl_solve(A: np.ndarray, b: np.ndarray, W: np.ndarray, out: np.ndarray) -> b
 
 # ---------------------------------------------------------------------------- one state
 @njit(cache=True)
-def alloc(n_dof: int):
-    """Workspace of one state: ``M (2n, 2n), h, G, JP (complex), JT, W (2n, 2n)``."""
-    return (np.empty((n_dof, n_dof)), np.empty(n_dof), np.empty(n_dof),
-            np.empty(n_dof, np.complex128), np.empty(n_dof), np.empty((n_dof, n_dof)))
+def alloc(n_dof: int, n_extra: int = 0):
+    """Workspace of one state in one allocation: ``M (2n, 2n), h, G, J (3, 2n), W (2n, 2n)``
+    and ``n_extra`` more vectors ``X (n_extra, 2n)``."""
+    n = n_dof
+    buf = np.empty(2 * n * n + (5 + n_extra) * n)
+    M = buf[:n * n].reshape((n, n))
+    W = buf[n * n:2 * n * n].reshape((n, n))
+    h = buf[2 * n * n:2 * n * n + n]
+    G = buf[2 * n * n + n:2 * n * n + 2 * n]
+    J = buf[2 * n * n + 2 * n:2 * n * n + 5 * n].reshape((3, n))
+    X = buf[2 * n * n + 5 * n:].reshape((n_extra, n))
+    return M, h, G, J, W, X
 
 
-@njit(cache=True, inline="always")
-def accel(q, qd, tau, pk, M, h, JP, JT, W, qdd) -> bool:
+@njit(cache=True)
+def accel(q, qd, tau, pk, M, h, J, W, qdd) -> bool:
     """``qdd = M^-1 (tau - C qd - G - B - E - D qd)``, thesis (3.3), on the workspace of
     :func:`alloc`. Returns False if ``M`` is not positive definite (a degenerate state, e.g.
-    ``s <= 0``)."""
-    sweep(q, qd, qd, pk, 0, M, h, h, JP, JT)
+    ``s <= 0``). The batch loops repeat these three lines instead of calling this function
+    (a compiled call with ten array arguments costs about as much as the solve)."""
+    sweep(q, qd, qd, pk, 0, M, h, h, J)
     for r in range(q.shape[0]):
         h[r] = tau[r] - h[r]
-    return ldl_solve(M, h, W, qdd)
+    return _ldl6(M, h, qdd) if q.shape[0] == 6 else ldl_solve(M, h, W, qdd)
 
 
 @njit(cache=True)
 def forward_dynamics_one(q: np.ndarray, qd: np.ndarray, tau: np.ndarray,
                          pk: np.ndarray) -> np.ndarray:
     """Accelerations of one state ``(2n,)``; NaN if ``M`` is not positive definite."""
-    M, h, G, JP, JT, W = alloc(q.shape[0])
+    M, h, G, J, W, _ = alloc(q.shape[0])
     qdd = np.empty(q.shape[0])
-    if not accel(q, qd, tau, pk, M, h, JP, JT, W, qdd):
+    if not accel(q, qd, tau, pk, M, h, J, W, qdd):
         qdd[:] = np.nan
     return qdd
 
 
 @njit(cache=True, inline="always")
-def _inverse(q, qd, qdd, pk, M, h, JP, JT, tau) -> None:
+def _inverse(q, qd, qdd, pk, M, h, J, tau) -> None:
     """``tau = M qdd + C qd + G + B + E + D qd`` of one state, thesis (3.3)."""
-    sweep(q, qd, qd, pk, 0, M, h, h, JP, JT)
+    sweep(q, qd, qd, pk, 0, M, h, h, J)
     n_dof = q.shape[0]
     for r in range(n_dof):
         acc = h[r]
@@ -445,18 +458,23 @@ def _inverse(q, qd, qdd, pk, M, h, JP, JT, tau) -> None:
 def inverse_dynamics_one(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
                          pk: np.ndarray) -> np.ndarray:
     """Generalized forces of one state ``(2n,)``, thesis (3.3)."""
-    M, h, G, JP, JT, W = alloc(q.shape[0])
+    M, h, G, J, W, _ = alloc(q.shape[0])
     tau = np.empty(q.shape[0])
-    _inverse(q, qd, qdd, pk, M, h, JP, JT, tau)
+    _inverse(q, qd, qdd, pk, M, h, J, tau)
     return tau
 
 
 # ---------------------------------------------------------------------------- batches
 @njit(cache=True)
 def _fd_rows(Q, QD, TAU, pk, QDD, lo, hi) -> None:
-    M, h, G, JP, JT, W = alloc(Q.shape[1])
+    ndof = Q.shape[1]
+    M, h, G, J, W, _ = alloc(ndof)
     for b in range(lo, hi):
-        if not accel(Q[b], QD[b], TAU[b], pk, M, h, JP, JT, W, QDD[b]):
+        qd = QD[b]
+        sweep(Q[b], qd, qd, pk, 0, M, h, h, J)  # = accel(...), inlined by hand
+        for r in range(ndof):
+            h[r] = TAU[b, r] - h[r]
+        if not (_ldl6(M, h, QDD[b]) if ndof == 6 else ldl_solve(M, h, W, QDD[b])):
             QDD[b, :] = np.nan
 
 
@@ -477,23 +495,33 @@ def forward_dynamics_parallel(Q, QD, TAU, pk, QDD, n_chunks) -> None:
 @njit(cache=True)
 def inverse_dynamics_batch(Q, QD, QDD, pk, TAU) -> None:
     """Batched inverse dynamics ``(B, 2n)``, thesis (3.3)."""
-    M, h, G, JP, JT, W = alloc(Q.shape[1])
+    M, h, G, J, W, _ = alloc(Q.shape[1])
     for b in range(Q.shape[0]):
-        _inverse(Q[b], QD[b], QDD[b], pk, M, h, JP, JT, TAU[b])
+        _inverse(Q[b], QD[b], QDD[b], pk, M, h, J, TAU[b])
+
+
+@njit(cache=True, inline="always")
+def _loaded_forces(q, tau, loads, out) -> None:
+    """``out = tau`` plus the generalized forces of per-section loads ``(n, 2)``: an axial
+    force ``f`` and a bending moment ``M`` on the bend angle ``th = k s`` do the virtual work
+    ``f ds + M dth``, so ``tau_s += f + k M``, ``tau_k += s M`` (the compiled twin of
+    :func:`octarm_gym.model.dynamics.section_load_forces`)."""
+    for i in range(loads.shape[0]):
+        f = loads[i, 0]
+        m = loads[i, 1]
+        out[2 * i] = tau[2 * i] + (f + q[2 * i + 1] * m)
+        out[2 * i + 1] = tau[2 * i + 1] + q[2 * i] * m
 
 
 @njit(cache=True)
-def _integrate_rows(Q, QD, TAU, pk, dt, n_steps, method, status, lo, hi) -> None:
+def _integrate_rows(Q, QD, TAU, L, pk, dt, n_steps, method, status, APP, lo, hi) -> None:
     """Rows ``lo..hi`` of :func:`integrate_batch`. RK4 runs its four stages through one
     loop (one compiled copy of :func:`accel`), with the classical weights ``1, 2, 2, 1``."""
     ndof = Q.shape[1]
-    M, h, G, JP, JT, W = alloc(ndof)
-    a = np.empty(ndof)
-    qt = np.empty(ndof)
-    vt = np.empty(ndof)
-    sq = np.empty(ndof)
-    sv = np.empty(ndof)
+    M, h, G, J, W, X = alloc(ndof, 6)
+    a, qt, vt, sq, sv, tl = X[0], X[1], X[2], X[3], X[4], X[5]
     n_stages = 4 if method == 0 else 1
+    loaded = L.shape[0] > 0
     for b in range(lo, hi):
         q = Q[b]
         v = QD[b]
@@ -501,9 +529,17 @@ def _integrate_rows(Q, QD, TAU, pk, dt, n_steps, method, status, lo, hi) -> None
         for r in range(ndof):
             if not (math.isfinite(q[r]) and math.isfinite(v[r]) and math.isfinite(tau[r])):
                 status[b] = STATUS_NONFINITE
-        if status[b] != STATUS_OK:
-            continue
-        for _ in range(n_steps):
+        if loaded:
+            for r in range(ndof):
+                APP[b, r] = 0.0
+        for step in range(n_steps):
+            if loaded:  # the loads of this step at its initial configuration, held
+                _loaded_forces(q, TAU[b], L[b, step], tl)
+                for r in range(ndof):
+                    APP[b, r] += tl[r]
+                tau = tl
+            if status[b] != STATUS_OK:  # frozen (the loads still count as applied)
+                continue
             ok = True
             for r in range(ndof):
                 qt[r] = q[r]
@@ -511,7 +547,10 @@ def _integrate_rows(Q, QD, TAU, pk, dt, n_steps, method, status, lo, hi) -> None
                 sq[r] = 0.0
                 sv[r] = 0.0
             for stage in range(n_stages):
-                ok &= accel(qt, vt, tau, pk, M, h, JP, JT, W, a)
+                sweep(qt, vt, vt, pk, 0, M, h, h, J)  # a = accel(qt, vt, ...), by hand
+                for r in range(ndof):
+                    h[r] = tau[r] - h[r]
+                ok &= _ldl6(M, h, a) if ndof == 6 else ldl_solve(M, h, W, a)
                 if method != 0:  # semi-implicit Euler: velocity first, then the position
                     for r in range(ndof):
                         vt[r] = v[r] + dt * a[r]
@@ -526,7 +565,7 @@ def _integrate_rows(Q, QD, TAU, pk, dt, n_steps, method, status, lo, hi) -> None
                     vt[r] = v[r] + c * a[r]
             if not ok:
                 status[b] = STATUS_DEGENERATE
-                break
+                continue
             if method == 0:
                 for r in range(ndof):
                     qt[r] = q[r] + dt / 6.0 * sq[r]
@@ -537,30 +576,37 @@ def _integrate_rows(Q, QD, TAU, pk, dt, n_steps, method, status, lo, hi) -> None
                     finite = False
             if not finite:
                 status[b] = STATUS_NONFINITE
-                break
+                continue
             for r in range(ndof):
                 q[r] = qt[r]
                 v[r] = vt[r]
+        if loaded and n_steps > 0:
+            for r in range(ndof):
+                APP[b, r] /= n_steps
 
 
 @njit(cache=True)
-def integrate_batch(Q, QD, TAU, pk, dt, n_steps, method, status) -> None:
-    """Advance ``(Q, QD)`` in place by ``n_steps`` fixed steps of ``dt`` under constant ``TAU``.
+def integrate_batch(Q, QD, TAU, L, pk, dt, n_steps, method, status, APP) -> None:
+    """Advance ``(Q, QD)`` in place by ``n_steps`` fixed steps of ``dt``.
 
-    ``method`` 0 = classical RK4, 1 = semi-implicit Euler. A row that produces a non-finite
-    state or a non-PD mass matrix is frozen at its last finite state and flagged in
-    ``status`` (1 non-finite, 2 degenerate); rows with a nonzero ``status`` on entry or a
+    The generalized forces are ``TAU`` (constant), plus, if ``L (B, n_steps, n, 2)`` is not
+    empty, the per-step section loads of :func:`_loaded_forces` evaluated at each step's
+    initial configuration and held over the step; ``APP (B, 2n)`` then receives the mean
+    applied force. ``method`` 0 = classical RK4, 1 = semi-implicit Euler. A row that produces
+    a non-finite state or a non-PD mass matrix is frozen at its last finite state and flagged
+    in ``status`` (1 non-finite, 2 degenerate); rows with a nonzero ``status`` on entry or a
     non-finite ``Q``, ``QD`` or ``TAU`` are not advanced."""
-    _integrate_rows(Q, QD, TAU, pk, dt, n_steps, method, status, 0, Q.shape[0])
+    _integrate_rows(Q, QD, TAU, L, pk, dt, n_steps, method, status, APP, 0, Q.shape[0])
 
 
 @njit(cache=True, parallel=True)
-def integrate_parallel(Q, QD, TAU, pk, dt, n_steps, method, status, n_chunks) -> None:
+def integrate_parallel(Q, QD, TAU, L, pk, dt, n_steps, method, status, APP,
+                       n_chunks) -> None:
     """:func:`integrate_batch` over ``n_chunks`` contiguous row blocks in parallel."""
     B = Q.shape[0]
     for c in prange(n_chunks):
-        _integrate_rows(Q, QD, TAU, pk, dt, n_steps, method, status, c * B // n_chunks,
-                        (c + 1) * B // n_chunks)
+        _integrate_rows(Q, QD, TAU, L, pk, dt, n_steps, method, status, APP,
+                        c * B // n_chunks, (c + 1) * B // n_chunks)
 
 
 @njit(cache=True)
@@ -570,12 +616,12 @@ def terms_batch(Q, QD, pk, want_C, Mo, Co, Vo, So) -> None:
     gravitational and elastic potentials; ``Co (B, 2n, 2n)`` the matrix ``C`` if ``want_C``
     (column ``c`` is ``C e_c``, one bilinear sweep each)."""
     ndof = Q.shape[1]
-    M, h, G, JP, JT, W = alloc(ndof)
+    M, h, G, J, W, _ = alloc(ndof)
     e = np.zeros(ndof)
     for b in range(Q.shape[0]):
         q = Q[b]
         qd = QD[b]
-        So[b, 0] = sweep(q, qd, qd, pk, 1, Mo[b], Vo[b, 1], Vo[b, 2], JP, JT)
+        So[b, 0] = sweep(q, qd, qd, pk, 1, Mo[b], Vo[b, 1], Vo[b, 2], J)
         v_el = 0.0
         for i in range(ndof // 2):
             Es, Bs, Bk, Vi = elastic_section(q[2 * i], q[2 * i + 1], pk[i])
@@ -592,7 +638,7 @@ def terms_batch(Q, QD, pk, want_C, Mo, Co, Vo, So) -> None:
         if want_C:
             for c in range(ndof):
                 e[c] = 1.0
-                sweep(q, qd, e, pk, 2, M, h, G, JP, JT)
+                sweep(q, qd, e, pk, 2, M, h, G, J)
                 e[c] = 0.0
                 for r in range(ndof):
                     Co[b, r, c] = h[r]

@@ -108,6 +108,15 @@ class PneumaticActuation:
         tau = np.einsum("...njc,...nj->...nc", self.moment_arms(q), df)
         return tau.reshape(tau.shape[:-2] + (2 * self.n,))
 
+    def section_loads(self, forces: np.ndarray) -> np.ndarray:
+        """Net axial force ``f = sum_j (f_j - f_bias)`` [N] and bending moment
+        ``M = -d sum_j cos psi_j (f_j - f_bias)`` [N*m] per section, ``(..., n, 2)``: the
+        loads whose generalized forces ``(f + k M, s M)`` equal ``A(q)^T (f - f_bias)``
+        for every ``q`` (see :func:`octarm_gym.model.dynamics.section_load_forces`)."""
+        df = np.asarray(forces, float) - self.params.f_bias[:, None]
+        moment = -self.params.radius * np.einsum("...nj,j->...n", df, COS_PSI)
+        return np.stack([df.sum(axis=-1), moment], axis=-1)
+
     def allocate(self, q: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Forces ``f (..., n, 3)`` in ``[0, f_max]`` that best produce ``tau (..., 2n)``."""
         q, tau = np.broadcast_arrays(np.asarray(q, float), np.asarray(tau, float))

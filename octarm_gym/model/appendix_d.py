@@ -461,7 +461,8 @@ class AppendixDModel(LagrangianModel):
             status[(status == STATUS_OK) & ~live] = STATUS_DEGENERATE
             if not np.any(live):
                 return
-            q, v, tau = Q[live], QD[live], TAU[live]
+            rows = np.flatnonzero(live)
+            q, v, tau = Q[rows], QD[rows], TAU[rows]
             if method == 0:
                 k1 = self._accel(q, v, tau)
                 k2 = self._accel(q + 0.5 * dt * v, v + 0.5 * dt * k1, tau)
@@ -469,13 +470,17 @@ class AppendixDModel(LagrangianModel):
                 k4 = self._accel(q + dt * (v + 0.5 * dt * k2), v + dt * k3, tau)
                 qn = q + dt / 6 * (v + 2 * (v + 0.5 * dt * k1) + 2 * (v + 0.5 * dt * k2) + (v + dt * k3))
                 vn = v + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+                stages = (k1, k2, k3, k4)
             else:
                 a = self._accel(q, v, tau)
                 vn = v + dt * a
                 qn = q + dt * vn
-            ok = np.isfinite(qn).all(axis=1) & np.isfinite(vn).all(axis=1)
-            rows = np.flatnonzero(live)
-            status[rows[~ok]] = STATUS_NONFINITE
+                stages = (a,)
+            # a NaN stage is a degenerate state (undefined, or M not PD / singular)
+            degenerate = np.any([np.isnan(k).any(axis=1) for k in stages], axis=0)
+            ok = ~degenerate & np.isfinite(qn).all(axis=1) & np.isfinite(vn).all(axis=1)
+            status[rows[degenerate]] = STATUS_DEGENERATE
+            status[rows[~ok & ~degenerate]] = STATUS_NONFINITE
             Q[rows[ok]], QD[rows[ok]] = qn[ok], vn[ok]
             live[rows[~ok]] = False
 

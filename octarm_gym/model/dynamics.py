@@ -14,6 +14,7 @@ skew-symmetric (thesis Remark 3). By default the integrals are done in closed fo
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numba
@@ -73,10 +74,12 @@ class _Terms:
         return arr.reshape(self.lead + arr.shape[1:])
 
 
+_F64 = np.dtype(np.float64)
+
+
 def _is_state(x: object, n: int) -> bool:
-    """True for a C-contiguous float64 array of shape ``(n,)`` (the one-state fast path)."""
-    return (type(x) is np.ndarray and x.shape == (n,) and x.dtype == np.float64
-            and x.flags.c_contiguous)
+    """True for a float64 array of shape ``(n,)`` (the one-state fast path)."""
+    return type(x) is np.ndarray and x.dtype is _F64 and x.shape == (n,)
 
 
 class PlanarPCC:
@@ -242,27 +245,88 @@ class PlanarPCC:
         stayed finite, else the code of :data:`STATUS_REASONS` (that row keeps its last
         finite state). The inputs are not modified.
         """
-        if method not in INTEGRATORS:
+        q, qd, status, _ = self._integrate(q, qd, tau, None, dt, n_steps, method)
+        return q, qd, status
+
+    def step_loaded(self, q: np.ndarray, qd: np.ndarray, loads: np.ndarray, dt: float = 1e-3,
+                    method: str = "rk4", tau: np.ndarray | None = None
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Integrate ``loads.shape[-3]`` steps of ``dt`` under per-step section loads.
+
+        ``loads (..., n_steps, n, 2)``: in step ``j`` section ``i`` carries the axial force
+        ``loads[..., j, i, 0]`` [N] and the bending moment ``loads[..., j, i, 1]`` [N*m] on
+        its bend angle; their generalized forces (:func:`section_load_forces`) are evaluated
+        at the step's initial configuration and held over the step, plus ``tau`` (constant,
+        default zero). One compiled call for all steps (e.g. an actuator whose forces follow
+        a known schedule but whose moment arms depend on the configuration). Returns
+        ``(q, qd, status, mean applied generalized force)``, as :meth:`step`.
+        """
+        L = np.asarray(loads, dtype=np.float64)
+        n = self.params.n_sections
+        if L.ndim < 3 or L.shape[-2:] != (n, 2):
+            raise ValueError(f"loads must have shape (..., n_steps, {n}, 2), got {L.shape}")
+        tau = np.zeros(self._n) if tau is None else tau
+        return self._integrate(q, qd, tau, L, dt, L.shape[-3], method)
+
+    def _integrate(self, q, qd, tau, loads, dt, n_steps, method):
+        code = INTEGRATORS.get(method) if isinstance(method, str) else None
+        if code is None:
             raise ValueError(f"method must be one of {sorted(INTEGRATORS)}, got {method!r}")
-        if not (dt > 0 and np.isfinite(dt)):
+        if not (dt > 0 and math.isfinite(dt)):
             raise ValueError(f"dt must be a positive number, got {dt}")
-        if int(n_steps) < 0:
+        n_steps = int(n_steps)
+        if n_steps < 0:
             raise ValueError(f"n_steps must be >= 0, got {n_steps}")
         n = self._n
-        (Q, QD, TAU), lead = broadcast_batch((q, n, "q"), (qd, n, "qd"), (tau, n, "tau"))
-        Q, QD = Q.copy(), QD.copy()
-        status = np.zeros(Q.shape[0], dtype=np.int64)
+        if (type(q) is np.ndarray and type(qd) is np.ndarray and type(tau) is np.ndarray
+                and q.ndim == 2 and q.shape == qd.shape == tau.shape and q.shape[1] == n
+                and q.dtype is _F64 and qd.dtype is _F64 and tau.dtype is _F64):
+            lead = q.shape[:1]  # fast path: (B, n) float64 arrays, as the envs pass them
+            Q, QD, TAU = q.copy(), qd.copy(), np.ascontiguousarray(tau)
+        else:
+            (Q, QD, TAU), lead = broadcast_batch((q, n, "q"), (qd, n, "qd"), (tau, n, "tau"))
+            Q, QD = Q.copy(), QD.copy()
+        B = Q.shape[0]
+        if loads is None:
+            L, APP = _NO_LOADS, _NO_APPLIED
+        else:
+            L = np.ascontiguousarray(np.broadcast_to(loads, lead + loads.shape[-3:])
+                                     ).reshape((B,) + loads.shape[-3:])
+            APP = np.empty_like(Q)
+        status = np.zeros(B, dtype=np.int64)
         if self.n_nodes is not None:
             status[~(np.isfinite(Q).all(axis=1) & np.isfinite(QD).all(axis=1)
                      & np.isfinite(TAU).all(axis=1))] = K.STATUS_NONFINITE
-            K.integrate_batch(Q, QD, TAU, float(dt), int(n_steps), INTEGRATORS[method],
-                              *self._args, self._damping, self._nodes, self._weights, status)
-        elif (Q.shape[0] > 1 and Q.shape[0] * int(n_steps) >= _PARALLEL_MIN_STEP_WORK
-              and numba.get_num_threads() > 1):
-            CF.integrate_parallel(Q, QD, TAU, self._pk, float(dt), int(n_steps),
-                                  INTEGRATORS[method], status,
-                                  min(Q.shape[0], numba.get_num_threads()))
+            if loads is None:
+                K.integrate_batch(Q, QD, TAU, float(dt), n_steps, code, *self._args,
+                                  self._damping, self._nodes, self._weights, status)
+            else:  # the reference kernel knows no loads: one call per step
+                APP[:] = 0.0
+                for j in range(n_steps):
+                    tau_j = TAU + section_load_forces(Q, L[:, j])
+                    APP += tau_j
+                    K.integrate_batch(Q, QD, tau_j, float(dt), 1, code, *self._args,
+                                      self._damping, self._nodes, self._weights, status)
+                APP /= max(n_steps, 1)
+        elif B > 1 and B * n_steps >= _PARALLEL_MIN_STEP_WORK and numba.get_num_threads() > 1:
+            CF.integrate_parallel(Q, QD, TAU, L, self._pk, float(dt), n_steps, code, status, APP,
+                                  min(B, numba.get_num_threads()))
         else:  # non-finite inputs are flagged by the kernel
-            CF.integrate_batch(Q, QD, TAU, self._pk, float(dt), int(n_steps),
-                               INTEGRATORS[method], status)
-        return Q.reshape(lead + (n,)), QD.reshape(lead + (n,)), status.reshape(lead)
+            CF.integrate_batch(Q, QD, TAU, L, self._pk, float(dt), n_steps, code, status, APP)
+        out = (Q.reshape(lead + (n,)), QD.reshape(lead + (n,)), status.reshape(lead))
+        return out + ((APP.reshape(lead + (n,)) if loads is not None else None),)
+
+
+_NO_LOADS = np.empty((0, 0, 0, 2))
+_NO_APPLIED = np.empty((0, 0))
+
+
+def section_load_forces(q: np.ndarray, loads: np.ndarray) -> np.ndarray:
+    """Generalized forces ``(..., 2n)`` of per-section loads ``(..., n, 2)``: an axial force
+    ``f`` and a bending moment ``M`` on the bend angle ``th = k s`` do the virtual work
+    ``f ds + M dth``, so ``tau_s = f + k M`` and ``tau_k = s M``."""
+    q = np.asarray(q, dtype=float)
+    loads = np.asarray(loads, dtype=float)
+    f, m = loads[..., 0], loads[..., 1]
+    tau = np.stack([f + q[..., 1::2] * m, q[..., 0::2] * m], axis=-1)
+    return tau.reshape(tau.shape[:-2] + (q.shape[-1],))

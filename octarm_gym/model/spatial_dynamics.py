@@ -25,7 +25,7 @@ import numpy as np
 
 from octarm_gym.model import _spatial_kernels as S
 from octarm_gym.model.batching import broadcast_batch
-from octarm_gym.model.dynamics import gauss_legendre_unit
+from octarm_gym.model.dynamics import _is_state, gauss_legendre_unit
 from octarm_gym.model.lagrangian import LagrangianModel
 from octarm_gym.model.params import PlanarParams, default_params
 from octarm_gym.model.spatial_kinematics import from_curvature_vector, to_curvature_vector
@@ -166,6 +166,13 @@ class SpatialPCC(LagrangianModel):
         if not want_c:
             del out["C"]
         return out
+
+    def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Accelerations ``xdd = M^-1 (tau - C xd - G - B - E - D xd)``, ``(..., 3n)``; NaN rows
+        where ``M`` is not positive definite (e.g. ``s <= 0``)."""
+        if _is_state(q, self.n_dof) and _is_state(qd, self.n_dof) and _is_state(tau, self.n_dof):
+            return self._forward(q[None], qd[None], tau[None])[0]  # one state: no broadcasting
+        return super().forward_dynamics(q, qd, tau)
 
     def _forward(self, Q: np.ndarray, QD: np.ndarray, TAU: np.ndarray) -> np.ndarray:
         QDD = np.empty_like(Q)

@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from octarm_gym.apps.backends import add_backend_arguments
 from octarm_gym.apps.errors import UsageError, user_input
 from octarm_gym.apps.run_dirs import add_output_arguments
 
@@ -38,7 +39,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--episode-seconds", type=float, metavar="S",
                         help="simulated seconds per episode")
     parser.add_argument("--workers", type=int, metavar="K",
-                        help="worker processes (default: min(2, cpu count))")
+                        help="worker processes (default: min(2, cpu count)); with --backend "
+                             "ray: at most K episodes at once (default: as many as the "
+                             "cluster's CPUs)")
+    add_backend_arguments(parser, "episodes")
     add_output_arguments(parser, "results", "results/latest")
     parser.add_argument("--quick", action="store_true",
                         help="the config's quick profile: a few seconds per task")
@@ -62,6 +66,7 @@ def run(args: argparse.Namespace, registry: Any = None, console: Any = None) -> 
     """Run the leaderboard; ``registry`` (default: the baselines) and ``console`` for tests."""
     from rich.console import Console
 
+    from octarm_gym.apps.backends import backend_from_args
     from octarm_gym.apps.leaderboard.config import load_config
     from octarm_gym.apps.leaderboard.policies import default_registry
     from octarm_gym.apps.leaderboard.report import (
@@ -83,10 +88,12 @@ def run(args: argparse.Namespace, registry: Any = None, console: Any = None) -> 
             registry = default_registry()
         except ModuleNotFoundError as exc:
             raise UsageError(f"the baseline policies are not available ({exc})") from None
-    workers = default_workers() if args.workers is None else args.workers
-    if workers < 1:
+    ray = getattr(args, "backend", "process") == "ray"
+    workers = default_workers() if args.workers is None and not ray else args.workers
+    if workers is not None and workers < 1:
         raise UsageError(f"--workers must be >= 1, got {workers}")
     with user_input():  # every mistake in the config, a name or --out: before any episode
+        backend = backend_from_args(args, workers)  # Ray missing: the line says how to install
         base = load_config(args.config, registry)
         policies = args.policies
         extra = add_entries(registry, getattr(args, "runs", None),
@@ -103,22 +110,28 @@ def run(args: argparse.Namespace, registry: Any = None, console: Any = None) -> 
             raise UsageError("no episodes to run: the chosen policies or scenarios do not "
                              f"apply to the chosen tasks (policies skipped: {plan.skipped}; "
                              f"scenarios skipped: {plan.skipped_scenarios})")
-        out = reserve_run_dir(args.out, force=args.force)
-    console.print(f"{len(plan.specs)} episodes: {len(cfg.tasks)} task(s) x "
-                  f"{len(cfg.scenarios)} scenario(s) x applicable policies x "
-                  f"{cfg.episodes} seed(s), {cfg.episode_seconds:g} s each, "
-                  f"{workers} worker(s)")
-    t0 = time.perf_counter()
-    outcome = run_episodes(plan.specs, workers=workers,
-                           progress=not getattr(args, "no_progress", False),
-                           console=Console(stderr=True))
-    wall = time.perf_counter() - t0
+        backend.start()  # a cluster that cannot be joined: before the run folder exists
+    try:
+        with user_input():
+            out = reserve_run_dir(args.out, force=args.force)
+        console.print(f"{len(plan.specs)} episodes: {len(cfg.tasks)} task(s) x "
+                      f"{len(cfg.scenarios)} scenario(s) x applicable policies x "
+                      f"{cfg.episodes} seed(s), {cfg.episode_seconds:g} s each, "
+                      f"{backend.describe()}")
+        t0 = time.perf_counter()
+        outcome = run_episodes(plan.specs, progress=not getattr(args, "no_progress", False),
+                               console=Console(stderr=True), backend=backend)
+        wall = time.perf_counter() - t0
+        slots = backend.slots
+    finally:
+        backend.close()
     if outcome.interrupted:
         console.print(f"[yellow]interrupted: writing the {len(outcome.results)} finished "
                       f"of {len(plan.specs)} episodes[/yellow]")
     rows = summarize_results(plan, outcome.results)
-    meta = collect_metadata(plan, None, workers, wall, outcome.interrupted,
+    meta = collect_metadata(plan, None, slots, wall, outcome.interrupted,
                             len(outcome.results))
+    meta["backend"] = backend.name
     if args.force:
         _remove_old_plots(out)
     write_outputs(out, plan, rows, outcome.results, meta)

@@ -3,29 +3,28 @@
 Each episode is a pure function of its :class:`EpisodeSpec` (:func:`run_episode`): the env
 is made from the spec's id and kwargs, the policy from the spec's registry entry, and the
 env is reset with the spec's seed. So the results do not depend on the number of worker
-processes or on the order in which they finish; :func:`run_episodes` returns them sorted by
-spec. A policy or env that raises inside an episode gives a failed episode carrying the
-exception text, not a crash of the run. Ctrl-C stops the run and keeps the finished episodes.
+processes, on the backend (:mod:`octarm_gym.apps.backends`: worker processes or Ray tasks) or
+on the order in which they finish; :func:`run_episodes` returns them sorted by spec. A
+policy or env that raises inside an episode gives a failed episode carrying the exception
+text, not a crash of the run. Ctrl-C stops the run and keeps the finished episodes.
 """
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import importlib
 import logging
 import math
-import multiprocessing
 import os
-import signal
 import traceback
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from octarm_gym.apps.backends import Backend, ProcessBackend
 from octarm_gym.apps.leaderboard.config import LeaderboardConfig
 from octarm_gym.apps.leaderboard.metrics import TASKS, episode_metrics, error_signal, metric_names
 from octarm_gym.apps.leaderboard.policies import PolicyEntry, PolicyRegistry
@@ -263,11 +262,6 @@ def _crashed(spec: EpisodeSpec, why: str, tb: str | None = None,
                          spec.seed_index, spec.seed, metrics, None, tb)
 
 
-def _worker_init() -> None:
-    # Ctrl-C goes to the whole process group: the parent handles it, workers ignore it
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
 def default_workers() -> int:
     return max(1, min(2, os.cpu_count() or 1))
 
@@ -280,14 +274,17 @@ class RunOutcome:
 
 def run_episodes(specs: Sequence[EpisodeSpec], workers: int = 1, progress: bool = True,
                  console: Any = None,
-                 on_result: Callable[[EpisodeResult], None] | None = None) -> RunOutcome:
-    """Run the episodes, in-process (``workers == 1``) or in a pool of spawned processes.
+                 on_result: Callable[[EpisodeResult], None] | None = None,
+                 backend: Backend | None = None) -> RunOutcome:
+    """Run the episodes on ``backend`` (default: :class:`~octarm_gym.apps.backends.ProcessBackend`
+    with ``workers``: in-process for 1, else a pool of spawned processes; or Ray tasks).
 
     Returns the results sorted by spec, and whether Ctrl-C stopped the run early (then only
-    the finished episodes are returned).
+    the finished episodes are returned). An episode whose job raised or whose worker died
+    is a failed episode with the reason.
     """
-    if workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {workers}")
+    if backend is None:
+        backend = ProcessBackend(workers)
     specs = sorted(specs, key=lambda s: s.order)
     results: list[EpisodeResult] = []
     interrupted = False
@@ -301,43 +298,16 @@ def run_episodes(specs: Sequence[EpisodeSpec], workers: int = 1, progress: bool 
             on_result(res)
         bar.advance(bar_task)
 
+    def started(i: int) -> None:
+        bar.update(bar_task, description=f"{specs[i].task} {specs[i].policy}")
+
     with bar:
         bar_task = bar.add_task("episodes", total=len(specs))
-        if workers == 1 or len(specs) <= 1:
-            try:
-                for spec in specs:
-                    bar.update(bar_task, description=f"{spec.task} {spec.policy}")
-                    done(run_episode(spec))
-            except KeyboardInterrupt:
-                interrupted = True
-        else:
-            interrupted = _run_pool(specs, min(workers, len(specs)), done)
+        try:
+            with contextlib.closing(backend.map(run_episode, specs, on_start=started)) as jobs:
+                for i, res, why in jobs:
+                    done(res if why is None else _crashed(specs[i], why))
+        except KeyboardInterrupt:
+            interrupted = True
     results.sort(key=lambda r: r.order)
     return RunOutcome(results, interrupted)
-
-
-def _run_pool(specs: Sequence[EpisodeSpec], workers: int,
-              done: Callable[[EpisodeResult], None]) -> bool:
-    ctx = multiprocessing.get_context("spawn")  # no fork of a process with threads
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
-    futures: dict[Future, EpisodeSpec] = {}
-    try:
-        for spec in specs:
-            futures[pool.submit(run_episode, spec)] = spec
-        pending = set(futures)
-        while pending:
-            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in sorted(finished, key=lambda f: futures[f].order):
-                try:
-                    done(fut.result())
-                except BrokenProcessPool as exc:
-                    done(_crashed(futures[fut], f"worker process died: {exc}"))
-                except Exception as exc:  # e.g. a result that cannot be pickled
-                    done(_crashed(futures[fut], f"{type(exc).__name__}: {exc}"))
-    except KeyboardInterrupt:
-        pool.shutdown(wait=False, cancel_futures=True)
-        for proc in list((getattr(pool, "_processes", None) or {}).values()):
-            proc.terminate()  # the pool's own workers, started above
-        return True
-    pool.shutdown(wait=True)
-    return False

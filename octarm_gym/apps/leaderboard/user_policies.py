@@ -16,6 +16,7 @@ it pickles to the leaderboard's worker processes.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import importlib
 import re
@@ -192,14 +193,12 @@ def add_entries(registry: PolicyRegistry, runs: list[str] | None, callables: lis
     names = []
     for path in runs or []:
         entry = trained_entry(path, cfg)
-        entry = PolicyEntry(**{**entry.__dict__, "name": _unique_name(entry.name, registry,
-                                                                        taken)})
+        entry = dataclasses.replace(entry, name=_unique_name(entry.name, registry, taken))
         registry.register(entry)
         names.append(entry.name)
     for target in callables or []:
         entry = callable_entry(target)
-        entry = PolicyEntry(**{**entry.__dict__, "name": _unique_name(entry.name, registry,
-                                                                        taken)})
+        entry = dataclasses.replace(entry, name=_unique_name(entry.name, registry, taken))
         registry.register(entry)
         names.append(entry.name)
     return names
