@@ -120,7 +120,8 @@ RUN_TYPES: dict[str, tuple[type, ...]] = {
 }
 # env id -> task family (the vec env's cores carry it; repeated here to stay torch-free)
 ENV_FAMILIES = {"OctArm/ConfigTracking-v0": "tracking", "OctArm/SelfMotion-v0": "self_motion",
-                "OctArm/Teleop-v0": "teleop"}
+                "OctArm/Teleop-v0": "teleop", "OctArm/Reach-v0": "reach"}
+ENV_FAMILIES["OctArm/SpatialTracking-v0"] = "spatial_tracking"  # issue 13
 
 
 def env_family(env_id: str) -> str:

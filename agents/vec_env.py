@@ -17,7 +17,9 @@ from gymnasium.utils import seeding
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
 from octarm_gym.envs.core import TaskCore, row_info
+from octarm_gym.envs.reach import ReachCore
 from octarm_gym.envs.self_motion import SelfMotionCore
+from octarm_gym.envs.spatial_tracking import SpatialTrackingCore
 from octarm_gym.envs.teleop import TeleopCore
 from octarm_gym.envs.tracking import TrackingCore
 
@@ -25,7 +27,9 @@ CORES: dict[str, type[TaskCore]] = {
     TrackingCore.env_id: TrackingCore,
     SelfMotionCore.env_id: SelfMotionCore,
     TeleopCore.env_id: TeleopCore,
+    ReachCore.env_id: ReachCore,
 }
+CORES[SpatialTrackingCore.env_id] = SpatialTrackingCore  # issue 13
 
 
 class OctArmSB3VecEnv(VecEnv):

@@ -216,19 +216,32 @@ class BaselinePolicy:
 
 
 class TrackingPolicy(BaselinePolicy):
-    """A model-based configuration-space controller for ``OctArm/ConfigTracking-v0``.
+    """A model-based configuration-space controller for ``OctArm/ConfigTracking-v0`` and
+    ``OctArm/SpatialTracking-v0``.
 
     Reads ``q, qd, q_d, qd_d, qdd_d`` from the observation and needs the env's
-    ``nominal_model`` (a :class:`~octarm_gym.model.dynamics.PlanarPCC`) with one generalized
-    force per action component.
+    ``nominal_model`` (a :class:`~octarm_gym.model.dynamics.PlanarPCC` or
+    :class:`~octarm_gym.model.spatial_dynamics.SpatialPCC`) with one generalized force per
+    action component.
     """
 
-    tasks: ClassVar[tuple[str, ...]] = ("tracking",)
+    tasks: ClassVar[tuple[str, ...]] = ("tracking", "spatial_tracking")
     required_obs: ClassVar[tuple[str, ...]] = TRACKING_OBS
 
     def __init__(self, env: Any) -> None:
         super().__init__(env)
         self.n_dof = self.model_dof()
+
+    def dof_gain(self, name: str, value: Any, positive: bool = True) -> np.ndarray:
+        """A per-DOF gain (:func:`gain_vector`). On the spatial arm (``SpatialPCC``, three DOF
+        ``(s, kx, ky)`` per section) a list in the thesis's planar order
+        ``[s1, k1, s2, k2, ...]`` (the baselines' YAML) gives each section's curvature gain
+        to both ``kx`` and ``ky``: the law stays invariant under rotations about the base."""
+        arr = np.asarray(value, dtype=float)
+        n_sec = getattr(self.nominal_model, "n_sections", None)
+        if n_sec and self.n_dof == 3 * n_sec and arr.shape == (2 * n_sec,):
+            arr = np.stack([arr[0::2], arr[1::2], arr[1::2]], axis=-1).reshape(-1)
+        return gain_vector(name, arr, self.n_dof, positive=positive, owner=self.name)
 
     def tracking_parts(self, obs: np.ndarray) -> tuple[np.ndarray, ...]:
         """``(q, qd, q_d, qd_d, qdd_d)``, each ``(B, n_dof)``, from a batch of observations."""

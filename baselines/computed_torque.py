@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from octarm_gym.baselines.base import TrackingPolicy, gain_vector
+from octarm_gym.baselines.base import TrackingPolicy
 
 __all__ = ["ComputedTorquePD"]
 
@@ -29,17 +29,19 @@ class ComputedTorquePD(TrackingPolicy):
     """Inverse-dynamics PD on the nominal model (``computed_torque_pd``).
 
     Args:
-        env: an ``OctArm/ConfigTracking-v0`` env (only its policy attributes are read).
-        kp: proportional gains ``diag(Kp)`` [1/s^2], a number or one per DOF.
-        kv: derivative gains ``diag(Kv)`` [1/s], a number or one per DOF.
+        env: an ``OctArm/ConfigTracking-v0`` or ``OctArm/SpatialTracking-v0`` env (only its
+            policy attributes are read).
+        kp: proportional gains ``diag(Kp)`` [1/s^2], a number or one per DOF (on the spatial
+            arm also the planar order, each curvature gain for both ``kx`` and ``ky``).
+        kv: derivative gains ``diag(Kv)`` [1/s], likewise.
     """
 
     name = "computed_torque_pd"
 
     def __init__(self, env: Any, kp: Any, kv: Any) -> None:
         super().__init__(env)
-        self.kp = gain_vector("kp", kp, self.n_dof, owner=self.name)
-        self.kv = gain_vector("kv", kv, self.n_dof, owner=self.name)
+        self.kp = self.dof_gain("kp", kp)
+        self.kv = self.dof_gain("kv", kv)
 
     def command(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
         q, qd, q_d, qd_d, qdd_d = self.tracking_parts(obs)

@@ -26,17 +26,18 @@ __all__ = ["REGISTRY", "BASELINES", "make_baseline", "baseline_tasks", "baseline
 # a row here, in the place marked below, and add configs/baselines/<name>.yaml.
 REGISTRY: dict[str, tuple[str, tuple[str, ...]]] = {
     "computed_torque_pd": ("octarm_gym.baselines.computed_torque:ComputedTorquePD",
-                           ("tracking",)),
+                           ("tracking", "spatial_tracking")),
     "sliding_mode": ("octarm_gym.baselines.sliding_mode:SlidingModeController",
-                     ("tracking",)),
+                     ("tracking", "spatial_tracking")),
     # the same law with the boundary layer sat(r/phi) on (configs: extends sliding_mode)
     "sliding_mode_boundary_layer": ("octarm_gym.baselines.sliding_mode:SlidingModeController",
-                                    ("tracking",)),
+                                    ("tracking", "spatial_tracking")),
     # <- teleop_feedback_linearization, resolved_rate_self_motion go here
     "teleop_feedback_linearization": ("octarm_gym.baselines.teleop:TeleopFeedbackLinearization",
                                       ("teleop",)),
     "resolved_rate_self_motion": ("octarm_gym.baselines.self_motion:ResolvedRateSelfMotion",
                                   ("self_motion",)),
+    "resolved_rate_reach": ("octarm_gym.baselines.reach:ResolvedRateReach", ("reach",)),
     "zero": ("octarm_gym.baselines.floor:ZeroPolicy", TASKS),
     "random": ("octarm_gym.baselines.floor:RandomPolicy", TASKS),
 }

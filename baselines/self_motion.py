@@ -36,7 +36,9 @@ Two levels (``env.unwrapped.level``):
   adds ``-J_F(q+)^+ (tip(q+) - tip(q) - xdot dt) / dt`` in the free columns, so the step moves
   the tip by exactly ``xdot dt``. (It corrects the model's curvature, not the measured error:
   chasing a noisy tip in one step would amplify sensor noise by ``1/dt``.)
-* ``dynamic`` (planar n-section, generalized-force actions): a reference ``q_r`` is integrated
+* ``dynamic`` (planar n-section, generalized-force actions), and ``dynamic_3d`` (the spatial
+  3-section arm, its tip and tip Jacobian from the nominal ``SpatialPCC``, case general only):
+  a reference ``q_r`` is integrated
   from the same resolved-rate law (RK4 at the control period, ``xdot = -K (tip - tip_target)``
   with the observed tip: an integral action in task space, so a model mismatch leaves no tip
   offset), and the plant tracks it with computed torque on the nominal
@@ -67,7 +69,7 @@ from octarm_gym.model.spatial_kinematics import spatial_jacobian, spatial_tip
 
 SPATIAL_MODES = ("cc", "cl", "co", "general")
 PLANAR_CASES = ("cc", "cl", "general")
-LEVELS = ("kinematic", "dynamic")
+LEVELS = ("kinematic", "dynamic", "dynamic_3d")
 TIP_FEEDBACK = ("measured", "reference")
 # spatial 2-section q = [s1, k1, phi1, s2, k2, phi2]: the column each case holds fixed
 CASE_COLUMN = {"cc": 4, "cl": 3, "co": 5}
@@ -301,11 +303,20 @@ class ResolvedRateSelfMotion(BaselinePolicy):
             self.model_dof(" (for the dynamic level)")
             if case not in PLANAR_CASES:
                 raise ValueError(f"{self.name}: case must be one of {PLANAR_CASES}, got {case!r}")
+            if self.level == "dynamic_3d" and case != "general":
+                raise ValueError(f"{self.name}: the 3-D dynamic level has the general case only, "
+                                 f"got case={case!r}")
             self.case = case
             self.mode = case
             n = self.n_q
-            self.check_obs_widths({"qd": n, "tip": 2, "tip_target": 2, "shape_goal": n,
-                                   "goal_mask": n}, "the dynamic level")
+            # the tip and its Jacobian: the planar kinematics (2.12), or the spatial model's
+            # own (SpatialPCC in curvature-vector coordinates, 3-D tip) at dynamic_3d
+            spatial = self.level == "dynamic_3d"
+            self._tip = self.nominal_model.tip if spatial else planar_tip
+            self._jac = self.nominal_model.tip_jacobian if spatial else planar_jacobian
+            m = 3 if spatial else 2
+            self.check_obs_widths({"qd": n, "tip": m, "tip_target": m, "shape_goal": n,
+                                   "goal_mask": n}, f"the {self.level} level")
             self.kp = gain_vector("kp", kp, n, owner=self.name)
             self.kv = gain_vector("kv", kv, n, owner=self.name)
         self._q_ref: np.ndarray | None = None  # dynamic level: the reference, (B, n)
@@ -356,13 +367,13 @@ class ResolvedRateSelfMotion(BaselinePolicy):
 
     def _reference_parts(self, q_r: np.ndarray, target: np.ndarray, goal: np.ndarray,
                          mask: np.ndarray, tip: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(J^+ xdot, (I - J^+ J) epsilon)`` of the planar reference (ramp not applied)."""
+        """``(J^+ xdot, (I - J^+ J) epsilon)`` of the reference (ramp not applied)."""
         cols = planar_free_columns(self.case, self.n_q)
         if self.tip_feedback == "measured":
             xdot = -self.gain * (tip - target)
         else:
-            xdot = -self.gain * (planar_tip(q_r) - target)
-        p, n = resolved_rate(planar_jacobian(q_r)[:, cols], xdot,
+            xdot = -self.gain * (self._tip(q_r) - target)
+        p, n = resolved_rate(self._jac(q_r)[:, cols], xdot,
                              self.secondary_epsilon(q_r, goal, mask)[cols])
         return _expand(p, cols, self.n_q), _expand(n, cols, self.n_q)
 

@@ -62,7 +62,7 @@ from typing import Any
 
 import numpy as np
 
-from octarm_gym.baselines.base import TrackingPolicy, gain_vector
+from octarm_gym.baselines.base import TrackingPolicy
 
 FORMS = ("proof", "printed")
 __all__ = ["FORMS", "SlidingModeTerms", "SlidingModeController"]
@@ -94,7 +94,9 @@ class SlidingModeController(TrackingPolicy):
     """The sliding-mode controller (3.9) on the nominal model (``sliding_mode``).
 
     Args:
-        env: an ``OctArm/ConfigTracking-v0`` env (only its policy attributes are read).
+        env: an ``OctArm/ConfigTracking-v0`` or ``OctArm/SpatialTracking-v0`` env (only its
+            policy attributes are read; gains in the planar order apply per section on the
+            spatial arm, see :meth:`TrackingPolicy.dof_gain`).
         alpha: sliding-surface slopes ``diag(alpha)`` [1/s] of (3.7), > 0.
         eta: reaching margins ``eta_i`` of (3.22), > 0.
         delta: assumed relative parameter uncertainty bounding the model error in (3.22), >= 0.
@@ -110,8 +112,8 @@ class SlidingModeController(TrackingPolicy):
                  boundary_layer_factor: float = 1.0) -> None:
         super().__init__(env)
         n = self.n_dof
-        self.alpha = gain_vector("alpha", alpha, n, owner=self.name)
-        self.eta = gain_vector("eta", eta, n, owner=self.name)
+        self.alpha = self.dof_gain("alpha", alpha)
+        self.eta = self.dof_gain("eta", eta)
         if not (np.isfinite(delta) and delta >= 0):
             raise ValueError(f"{self.name}: delta must be a number >= 0, got {delta!r}")
         self.delta = float(delta)
@@ -131,7 +133,7 @@ class SlidingModeController(TrackingPolicy):
                                  f"or list of {n}) or 'auto', got {boundary_layer!r}")
             self.boundary_layer = "auto"
         else:
-            self._phi = gain_vector("boundary_layer", boundary_layer, n, owner=self.name)
+            self._phi = self.dof_gain("boundary_layer", boundary_layer)
             self.boundary_layer = self._phi
 
     def terms(self, obs: np.ndarray) -> SlidingModeTerms:

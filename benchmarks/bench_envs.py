@@ -108,6 +108,24 @@ def bench_render(env_id: str, kwargs: dict, n_frames: int) -> float:
     return fps
 
 
+def print_case(env_id: str, kwargs: dict, n1: int, repeat: int) -> None:
+    """One table row per batch size 1, 16, 256 (and the unwrapped single env for ``{}``)."""
+    label = env_id.split("/")[1] + (" " + ",".join(f"{k}={v}" for k, v in kwargs.items())
+                                    if kwargs else "")
+    for batch in (1, 16, 256):
+        n = n1 if batch == 1 else max(3, n1 * 4 // batch)
+        t_env, t_phys = bench_case(env_id, kwargs, batch, n, repeat)
+        sps = batch / t_env
+        if t_phys is None:
+            print(f"{label:58s} {batch:4d} {sps:12.0f} {'-':>10s} {'-':>9s}")
+        else:
+            print(f"{label:58s} {batch:4d} {sps:12.0f} {batch / t_phys:10.0f} "
+                  f"{100 * (t_env / t_phys - 1):8.0f}%")
+    if not kwargs:
+        t_u = bench_unwrapped(env_id, kwargs, n1, repeat)
+        print(f"{label + ' (unwrapped)':58s} {1:4d} {1 / t_u:12.0f}   ({1e6 * t_u:.0f} us per step)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer steps and repeats")
@@ -119,20 +137,7 @@ def main() -> None:
           "physics = PlanarPCC.step on the same batch")
     print(f"{'case':58s} {'B':>4s} {'env steps/s':>12s} {'physics/s':>10s} {'overhead':>9s}")
     for env_id, kwargs in CASES:
-        label = env_id.split("/")[1] + (" " + ",".join(f"{k}={v}" for k, v in kwargs.items())
-                                        if kwargs else "")
-        for batch in (1, 16, 256):
-            n = n1 if batch == 1 else max(3, n1 * 4 // batch)
-            t_env, t_phys = bench_case(env_id, kwargs, batch, n, repeat)
-            sps = batch / t_env
-            if t_phys is None:
-                print(f"{label:58s} {batch:4d} {sps:12.0f} {'-':>10s} {'-':>9s}")
-            else:
-                print(f"{label:58s} {batch:4d} {sps:12.0f} {batch / t_phys:10.0f} "
-                      f"{100 * (t_env / t_phys - 1):8.0f}%")
-        if kwargs in ({},):
-            t_u = bench_unwrapped(env_id, kwargs, n1, repeat)
-            print(f"{label + ' (unwrapped)':58s} {1:4d} {1 / t_u:12.0f}")
+        print_case(env_id, kwargs, n1, repeat)
     print()
     print("render_mode='rgb_array', 320x320, frames/s (step + render):")
     for env_id, kwargs in (("OctArm/ConfigTracking-v0", {}), ("OctArm/SelfMotion-v0", {}),

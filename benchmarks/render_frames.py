@@ -23,6 +23,9 @@ FRAMES = [
      0.0),
     ("self_motion_dynamic.png", "OctArm/SelfMotion-v0", {"level": "dynamic"}, 0.3),
     ("teleop.png", "OctArm/Teleop-v0", {}, 0.5),
+    ("spatial_tracking.png", "OctArm/SpatialTracking-v0", {"trajectory": "whirl"}, 0.5),
+    ("reach.png", "OctArm/Reach-v0", {"n_obstacles": 2}, 0.0),
+    ("reach_3d.png", "OctArm/Reach-v0", {"n_obstacles": 2, "spatial": True}, 0.0),
 ]
 
 

@@ -43,6 +43,18 @@ tasks:
     env_id: OctArm/Teleop-v0
     kwargs: {control_hz: 1000, trajectory: random}
     rank_by: rms_e2
+  reach:                         # tip to a seeded target past two obstacles (planar, forces)
+    env_id: OctArm/Reach-v0
+    kwargs: {n_obstacles: 2}
+    rank_by: rms_tip_error       # how fast and how close (contact is a failure)
+  reach_3d:                      # the same on the spatial arm (SpatialPCC, 9 DOF), 3-D spheres
+    env_id: OctArm/Reach-v0
+    kwargs: {n_obstacles: 2, spatial: true}
+    rank_by: rms_tip_error
+  spatial_tracking:              # the 9-DOF arm (issue 13): bending planes turning on (3.24)'s shape
+    env_id: OctArm/SpatialTracking-v0
+    kwargs: {trajectory: whirl}
+    rank_by: rms_config_error
 
 # name -> env kwargs merged over the task's kwargs
 scenarios:
@@ -62,10 +74,17 @@ policies:
   sliding_mode_boundary_layer: {overrides: {}}
   teleop_feedback_linearization: {overrides: {}}
   resolved_rate_self_motion: {overrides: {}}
+  resolved_rate_reach: {overrides: {}}
   zero: {overrides: {}}
   random: {overrides: {}}
 
 # --quick: a few seconds per task (README's first command)
+# learned agents ranked beside the policies (kind: trained), each on the tasks whose env fits
+# its training env: shipped reference agents (agents/zoo/<name>, trained from
+# configs/agents/<name>.yml; README "Learned agents") or run directories / .onnx files
+# relative to this file. `octarm leaderboard --no-trained` leaves them out.
+trained: [ppo_tracking]
+
 quick:
   seeds: [0]
   episode_seconds: 2.0

@@ -20,17 +20,21 @@ from octarm_gym.config import check_positive, load_yaml
 from octarm_gym.model.params import SECTION_FIELDS, PlanarParams, default_params
 
 TASK_FILES = {"tracking": "tasks/tracking.yaml", "self_motion": "tasks/self_motion.yaml",
-              "teleop": "tasks/teleop.yaml"}
+              "teleop": "tasks/teleop.yaml", "reach": "tasks/reach.yaml"}
+TASK_FILES["spatial_tracking"] = "tasks/spatial_tracking.yaml"  # issue 13, the 9-DOF arm
 TASKS: tuple[str, ...] = tuple(TASK_FILES)  # the task families (env.unwrapped.task)
 COMMON_FILE = "tasks/common.yaml"
 ACTUATIONS = ("torque", "pneumatic")
+# the planar dynamic model of the plant and of nominal_model: "pcc" (PlanarPCC, MODEL.md 3) or
+# "appendix_d" (the thesis's printed Appendix D model, MODEL.md 4; undefined near k = 0)
+MODELS = ("pcc", "appendix_d")
 RENDER_MODES = (None, "rgb_array", "human")
 # PlanarParams fields a mismatch range or a plant scale may multiply
 SCALABLE_FIELDS = ("mass", "s0", "ke", "kb", "damping_s", "damping_k", "radius")
 # kwargs every task accepts (INTERFACES.md); the tasks add their own
 COMMON_KWARGS = ("episode_seconds", "control_hz", "trajectory", "mismatch", "plant_scale",
                  "noise_snr_db", "obs_delay_steps", "actuation", "gravity", "render_mode",
-                 "params", "config")
+                 "params", "config", "model")
 
 
 def deep_merge(base: dict[str, Any], override: Mapping[str, Any], where: str,
@@ -199,10 +203,13 @@ def check_mismatch(value: Any, default: Mapping[str, Any], n: int
 
 
 def per_dof(spec: Mapping[str, float], names: tuple[str, ...], where: str) -> np.ndarray:
-    """Expand ``{s: .., k: .., phi: ..}`` to one value per DOF named ``s1, k1, ...``."""
+    """Expand ``{s: .., k: .., phi: ..}`` to one value per DOF named ``s1, k1, ...`` (the
+    spatial ``kx1, ky1`` take the ``k`` entry unless the spec has their own)."""
     out = []
     for name in names:
         kind = name.rstrip("0123456789")
+        if kind not in spec and kind in ("kx", "ky"):  # spatial curvature-vector components
+            kind = "k"
         if kind not in spec:
             raise ValueError(f"{where}: missing entry {kind!r} (have {sorted(spec)})")
         out.append(float(spec[kind]))

@@ -25,13 +25,17 @@ import numpy as np
 from gymnasium import spaces
 
 from octarm_gym.envs import config as C
+from octarm_gym.model._pcc_kernels import STATUS_DEGENERATE
 from octarm_gym.model.actuation import PneumaticActuation, PneumaticParams
 from octarm_gym.model.dynamics import STATUS_REASONS, PlanarPCC
 from octarm_gym.model.params import PlanarParams
 
 PLANAR_NAMES = ("s1", "k1", "s2", "k2", "s3", "k3")
 SPATIAL_NAMES = ("s1", "k1", "phi1", "s2", "k2", "phi2")
-_BOUND_NAMES = {"s": ("s_min", "s_max"), "k": ("-k_max", "k_max"), "phi": ("-pi", "pi")}
+_BOUND_NAMES = {"s": ("s_min", "s_max"), "k": ("-k_max", "k_max"), "phi": ("-pi", "pi"),
+                "kx": ("-k_max", "k_max"), "ky": ("-k_max", "k_max")}
+# the spatial curvature-vector components share the curvature's noise scale
+_NOISE_KIND = {"kx": "k", "ky": "k", "kx_dot": "k_dot", "ky_dot": "k_dot"}
 
 
 @dataclass
@@ -62,6 +66,7 @@ class TaskCore:
     env_id: str = ""
     extra_kwargs: tuple[str, ...] = ()
     trajectories: tuple[str, ...] = ()
+    models: tuple[str, ...] = ("pcc",)  # the dynamic models (``model`` kwarg) the task allows
 
     # ------------------------------------------------------------------ construction
     def __init__(self, num_envs: int, kwargs: dict[str, Any]) -> None:
@@ -97,14 +102,27 @@ class TaskCore:
         self.noise_snr_db = C.check_snr(cfg["noise_snr_db"])
         self.obs_delay_steps = C.check_int_nonneg("obs_delay_steps", cfg["obs_delay_steps"])
         self.actuation = C.check_choice("actuation", cfg["actuation"], C.ACTUATIONS)
-        gravity = C.check_gravity(cfg["gravity"], cfg["gravity_magnitude"])
+        gravity = self._check_gravity(cfg["gravity"], cfg["gravity_magnitude"])
         self.nominal_params: PlanarParams = C.check_nominal_params(kw["params"]).replace(
             gravity=gravity)
         n = self.nominal_params.n_sections
         self.plant_scale = C.check_plant_scale(kw["plant_scale"], n)
         self.mismatch = C.check_mismatch(kw["mismatch"], cfg["mismatch_default"], n)
+        self.model = C.check_choice("model", "pcc" if kw["model"] is None else kw["model"],
+                                    C.MODELS)
+        if self.model not in self.models:
+            raise ValueError(f"{self.env_id}: model must be one of {list(self.models)}, got "
+                             f"{self.model!r} (the Appendix D model is undefined near k = 0, "
+                             "where this task goes)")
         self._setup_task()
+        if self.model == "appendix_d" and self.nominal_model.__class__.__name__ != "AppendixDModel":
+            raise ValueError(f"{self.env_id}: model='appendix_d' (the planar 3-section dynamics "
+                             "of Appendix D) needs a planar dynamic level; use model='pcc'")
         self._finish_setup()
+
+    def _check_gravity(self, value: Any, magnitude: float) -> np.ndarray:
+        """The planar parameters' gravity ``(gX, gZ)`` from the ``gravity`` kwarg."""
+        return C.check_gravity(value, magnitude)
 
     def _setup_task(self) -> None:  # pragma: no cover - abstract
         """Set ``channels``, ``action_scale``, limits, the dynamic/kinematic flag, the models."""
@@ -115,13 +133,12 @@ class TaskCore:
         p = self.nominal_params
         self.kinematic = False
         self.q_names = dof_names(p.n_dof)
-        self.nominal_model = PlanarPCC(p)
+        self.nominal_model = self._make_model(p)
         self.q_min, self.q_max = p.q_min.copy(), p.q_max.copy()
         self.qd_max = C.per_dof(self.config["qd_max"], self.q_names, "qd_max")
         self.action_scale = p.tau_max.copy()
         self._plant_base = p.scaled(**self.plant_scale) if self.plant_scale else p
-        self._shared_plant = None if self.mismatch else PlanarPCC(self._plant_base,
-                                                                  self.nominal_model.n_nodes)
+        self._shared_plant = None if self.mismatch else self._make_model(self._plant_base)
         self._plants: list[PlanarPCC | None] = [self._shared_plant] * self.B
         if self.actuation == "pneumatic":
             self.pneumatic = PneumaticActuation(
@@ -152,6 +169,7 @@ class TaskCore:
         out = []
         for name in names:
             kind = re.sub(r"\d", "", name)  # "s", "k", "phi", "s_dot", "k_dot"
+            kind = _NOISE_KIND.get(kind, kind)
             if kind == "s":
                 out.append(float(s0[int(re.sub(r"\D", "", name)) - 1]))
             else:
@@ -207,11 +225,30 @@ class TaskCore:
         plant = self._plants[b]
         return plant.params if plant is not None else self._plant_base
 
+    def _make_model(self, params: PlanarParams) -> Any:
+        """A planar dynamic model of ``params`` (``model`` kwarg): :class:`PlanarPCC` (with
+        the nominal model's quadrature), or the printed Appendix D model, solved with any
+        non-singular mass matrix (``require_pd=False``: the print's M is indefinite along the
+        thesis trajectories); it is undefined for ``|k_i| < 0.1`` 1/m, where its integrator
+        stops the row (``_status_reason``)."""
+        if self.model == "appendix_d":
+            from octarm_gym.model.appendix_d import AppendixDModel
+            return AppendixDModel(params, require_pd=False)
+        nominal = getattr(self, "nominal_model", None)
+        return PlanarPCC(params, nominal.n_nodes if nominal is not None else None)
+
+    def _status_reason(self, code: int) -> str:
+        """The termination reason of an integrator status code."""
+        if self.model == "appendix_d" and code == STATUS_DEGENERATE:
+            return ("diverged: left the Appendix D model's domain (it needs every |k_i| >= "
+                    f"{self.nominal_model.min_curvature} 1/m and a non-singular M)")
+        return "diverged: " + str(STATUS_REASONS.get(code, code))
+
     def _sample_plant(self, b: int, rng: np.random.Generator) -> None:
         if not self.mismatch:
             return
         factors = {k: rng.uniform(lo, hi) for k, (lo, hi) in self.mismatch.items()}
-        self._plants[b] = PlanarPCC(self._plant_base.scaled(**factors), self.nominal_model.n_nodes)
+        self._plants[b] = self._make_model(self._plant_base.scaled(**factors))
 
     def _plant_step(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, n_steps: int,
                     rows: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -269,7 +306,7 @@ class TaskCore:
         if not (bad.any() or status.any()):
             return reasons, np.zeros(self.B, dtype=bool)
         for b in np.flatnonzero(status):
-            reasons[b] = "diverged: " + str(STATUS_REASONS.get(int(status[b]), status[b]))
+            reasons[b] = self._status_reason(int(status[b]))
         for b in np.flatnonzero(bad.any(axis=1)):
             if reasons[b] is not None:
                 continue

@@ -4,8 +4,10 @@ Planar tasks draw the X-Z plane of the base frame: the backbone of every section
 each), the tip (black dot), the target (red cross: the desired configuration's tip for
 tracking, the tip target for self-motion, the operator's ``x_d`` for teleoperation), a dashed
 ghost (the desired configuration for tracking, the goal shape for self-motion) and, for
-teleoperation, the master arm's links. The spatial (kinematic self-motion) arm is drawn in two
-orthographic views, front (X-Z) and side (Y-Z).
+teleoperation, the master arm's links; reaching adds the obstacles as grey discs. The
+spatial (kinematic self-motion) arm is drawn in two orthographic views, front (X-Z) and side
+(Y-Z); the spatial dynamic arm (SpatialTracking) in one matplotlib 3-D view with a fixed
+camera and the backbone's shadow on the floor.
 
 Frames use blitting: the static background (axes, grid, labels) is drawn once and cached,
 each frame restores it and draws only the moving artists (about 100 frames/s at 320x320).
@@ -43,6 +45,21 @@ class _View:
             [self.master] if self.master is not None else [])
         for art in self.artists:
             art.set_animated(True)
+        self.obstacles: list = []  # reach: grey discs, made on the first frame that has them
+
+    def _update_obstacles(self, obstacles: np.ndarray) -> None:
+        """Discs ``(X, Z, radius)`` of the obstacles (planar view only: centred in the plane)."""
+        from matplotlib.patches import Circle
+
+        rows = np.asarray(obstacles, dtype=float).reshape(-1, 3)
+        while len(self.obstacles) < rows.shape[0]:
+            disc = Circle((0.0, 0.0), 0.0, facecolor="0.75", edgecolor="0.3", lw=0.8)
+            disc.set_animated(True)
+            self.ax.add_patch(disc)
+            self.obstacles.append(disc)
+            self.artists.insert(0, disc)
+        for disc, (x, z, r) in zip(self.obstacles, rows, strict=False):
+            disc.center, disc.radius = (x, z), r
 
     def _p(self, pts: np.ndarray) -> np.ndarray:
         return np.asarray(pts, dtype=float) @ self.proj.T
@@ -64,6 +81,8 @@ class _View:
         if self.master is not None and data.get("master") is not None:
             m = self._p(data["master"])
             self.master.set_data(m[:, 0], m[:, 1])
+        if data.get("obstacles") is not None:
+            self._update_obstacles(data["obstacles"])
 
 
 class ArmRenderer:
@@ -74,19 +93,7 @@ class ArmRenderer:
     def __init__(self, n_sections: int, reach: float, spatial: bool, human: bool,
                  with_master: bool = False) -> None:
         self.human = human
-        size = SIZE_PX / DPI
-        if human:
-            import matplotlib.pyplot as plt
-            self.fig = plt.figure(figsize=(size, size), dpi=DPI)
-            problem = _no_window_reason(self.fig)
-            if problem is not None:
-                plt.close(self.fig)
-                self.fig = None
-                raise RuntimeError(problem)
-            self.fig.show(warn=False)  # open the window now; frames are blitted into it
-        else:
-            self.fig = Figure(figsize=(size, size), dpi=DPI)
-            FigureCanvasAgg(self.fig)
+        self.fig = _new_figure(human)
         views = _SPATIAL_VIEWS if spatial else (_PLANAR_VIEW,)
         # the planar arm stands on its base (Z >= 0 mostly); the spatial one may curl anywhere
         L = reach
@@ -115,6 +122,11 @@ class ArmRenderer:
     def render(self, data: dict[str, Any]) -> np.ndarray | None:
         for view in self.views:
             view.update(data)
+        return self._frame(data, [(view.ax, view.artists) for view in self.views])
+
+    def _frame(self, data: dict[str, Any], layers: list[tuple[Any, list[Any]]]
+               ) -> np.ndarray | None:
+        """Blit the moving ``(axes, artists)`` layers and the title over the cached background."""
         self.title.set_text(f"{data.get('title', '')}   t = {data.get('time', 0.0):.2f} s")
         canvas = self.fig.canvas
         if self._background is None:
@@ -122,9 +134,9 @@ class ArmRenderer:
             self._background = canvas.copy_from_bbox(self.fig.bbox)
         else:
             canvas.restore_region(self._background)
-        for view in self.views:
-            for art in view.artists:
-                view.ax.draw_artist(art)
+        for ax, artists in layers:
+            for art in artists:
+                ax.draw_artist(art)
         self.fig.draw_artist(self.title)
         if self.human:
             canvas.blit(self.fig.bbox)
@@ -137,6 +149,23 @@ class ArmRenderer:
             import matplotlib.pyplot as plt
             plt.close(self.fig)
         self.fig = None
+
+
+def _new_figure(human: bool) -> Figure:
+    """A 320x320 figure: a pyplot window (human; RuntimeError without one) or an Agg canvas."""
+    size = SIZE_PX / DPI
+    if not human:
+        fig = Figure(figsize=(size, size), dpi=DPI)
+        FigureCanvasAgg(fig)
+        return fig
+    import matplotlib.pyplot as plt
+    fig = plt.figure(figsize=(size, size), dpi=DPI)
+    problem = _no_window_reason(fig)
+    if problem is not None:
+        plt.close(fig)
+        raise RuntimeError(problem)
+    fig.show(warn=False)  # open the window now; frames are blitted into it
+    return fig
 
 
 def _no_window_reason(fig: Figure) -> str | None:
@@ -154,8 +183,87 @@ def _no_window_reason(fig: Figure) -> str | None:
             "display")
 
 
+class Arm3DRenderer(ArmRenderer):
+    """One matplotlib 3-D view of the spatial arm (``render_3d`` cores: SpatialTracking):
+    fixed camera (``elev``, ``azim``), the same artists as the planar view (sections, tip,
+    target, dashed ghost) plus their shadows on the floor ``Z = z_floor`` for depth; blitted
+    over a cached background like :class:`ArmRenderer` (the camera never moves)."""
+
+    ELEV, AZIM = 22.0, -58.0
+
+    def __init__(self, n_sections: int, reach: float, human: bool) -> None:
+        self.human = human
+        self.fig = _new_figure(human)
+        L = reach
+        ax = self.fig.add_axes((-0.04, -0.02, 1.06, 0.97), projection="3d")
+        ax.view_init(elev=self.ELEV, azim=self.AZIM)
+        ax.set_xlim(-0.5 * L, 0.5 * L)
+        ax.set_ylim(-0.5 * L, 0.5 * L)
+        self.z_floor = -0.25 * L
+        ax.set_zlim(self.z_floor, 0.75 * L)
+        ax.set_box_aspect((1.0, 1.0, 1.0))
+        for name, axis in (("X", ax.xaxis), ("Y", ax.yaxis), ("Z", ax.zaxis)):
+            axis.set_label_text(f"{name} [m]", fontsize=6)
+        ax.tick_params(labelsize=5, pad=0)
+        ax.plot([0.0], [0.0], [0.0], "s", color="0.3", ms=4)  # the base
+        self.ax = ax
+        self.ghost, = ax.plot([], [], [], ls="--", color="0.55", lw=1.0)
+        self.sections = [ax.plot([], [], [], color=SECTION_COLORS[i % 4], lw=3.0,
+                                 solid_capstyle="round")[0] for i in range(n_sections)]
+        self.shadow, = ax.plot([], [], [], color="0.75", lw=2.0)
+        self.tip, = ax.plot([], [], [], "o", color="k", ms=4)
+        self.target, = ax.plot([], [], [], "x", color="crimson", ms=7, mew=1.5)
+        self.artists = [self.shadow, self.ghost, *self.sections, self.tip, self.target]
+        for art in self.artists:
+            art.set_animated(True)
+        self.title = self.fig.text(0.5, 0.955, "", ha="center", va="center", fontsize=7,
+                                   animated=True)
+        self._background = None
+
+    def render(self, data: dict[str, Any]) -> np.ndarray | None:
+        pts = np.asarray(data["backbone"], dtype=float)
+        n = len(self.sections)
+        pps = (pts.shape[0] - 1) // n
+        for i, line in enumerate(self.sections):
+            seg = pts[i * pps:(i + 1) * pps + 1]
+            line.set_data_3d(seg[:, 0], seg[:, 1], seg[:, 2])
+        self.shadow.set_data_3d(pts[:, 0], pts[:, 1], np.full(pts.shape[0], self.z_floor))
+        self.tip.set_data_3d(pts[-1:, 0], pts[-1:, 1], pts[-1:, 2])
+        if data.get("ghost") is not None:
+            g = np.asarray(data["ghost"], dtype=float)
+            self.ghost.set_data_3d(g[:, 0], g[:, 1], g[:, 2])
+        if data.get("target") is not None:
+            t = np.asarray(data["target"], dtype=float)[None]
+            self.target.set_data_3d(t[:, 0], t[:, 1], t[:, 2])
+        if data.get("obstacles") is not None:
+            self._update_spheres(data["obstacles"])
+        return self._frame(data, [(self.ax, self.artists)])
+
+    _RING = np.linspace(0.0, 2.0 * np.pi, 33)
+
+    def _update_spheres(self, obstacles: np.ndarray) -> None:
+        """Reach: each sphere ``(X, Y, Z, radius)`` as its three great circles (grey)."""
+        rows = np.asarray(obstacles, dtype=float).reshape(-1, 4)
+        rings = getattr(self, "_rings", [])
+        while len(rings) < 3 * rows.shape[0]:
+            line, = self.ax.plot([], [], [], color="0.45", lw=0.9)
+            line.set_animated(True)
+            rings.append(line)
+            self.artists.insert(0, line)
+        self._rings = rings
+        c, s = np.cos(self._RING), np.sin(self._RING)
+        z = np.zeros_like(c)
+        for i, (x, y, zc, r) in enumerate(rows):
+            for line, (a, b, e) in zip(rings[3 * i:3 * i + 3], ((c, s, z), (c, z, s), (z, c, s)),
+                                       strict=True):
+                line.set_data_3d(x + r * a, y + r * b, zc + r * e)
+
+
 def make_renderer(core: Any, human: bool) -> ArmRenderer:
     """The renderer of a task core (planar or spatial, with the master for teleoperation)."""
+    if getattr(core, "render_3d", False):  # the spatial dynamic arm: one 3-D view
+        p = core.nominal_params
+        return Arm3DRenderer(p.n_sections, float(np.sum(p.s_max)), human)
     spatial = bool(getattr(core, "kinematic", False))
     if spatial:
         reach, n = float(core.q_max[0] + core.q_max[3]), 2
@@ -165,4 +273,4 @@ def make_renderer(core: Any, human: bool) -> ArmRenderer:
     return ArmRenderer(n, reach, spatial, human, with_master=core.task == "teleop")
 
 
-__all__ = ["ArmRenderer", "make_renderer", "SIZE_PX"]
+__all__ = ["ArmRenderer", "Arm3DRenderer", "make_renderer", "SIZE_PX"]

@@ -10,6 +10,11 @@ Two levels:
   orientation (``phi2`` fixed), ``"general"`` (4.20) nothing fixed. The env ignores the
   action components a mode holds fixed. Integration ``q += qd dt`` is exact.
 * ``level="dynamic"``: the planar 3-section PCC arm under generalized forces.
+* ``level="dynamic_3d"``: the spatial 3-section PCC arm
+  (:class:`~octarm_gym.model.spatial_dynamics.SpatialPCC`, thesis (3.3) in curvature-vector
+  coordinates ``q = [s1, kx1, ky1, ...]``, :mod:`octarm_gym.envs.spatial_arm`) under nine
+  generalized forces, the tip held in 3-D (issue 13); pneumatic actuation, mismatch and
+  gravity ``(gX, gY, gZ)`` as for ``SpatialTracking-v0``.
 
 The goal is a configuration on the same self-motion manifold as the start: a walk from
 ``q(0)`` along the null space of the (range-weighted) tip Jacobian restricted to the free
@@ -25,10 +30,16 @@ import numpy as np
 from octarm_gym.envs import config as C
 from octarm_gym.envs.base import OctArmEnv, OctArmVectorEnv
 from octarm_gym.envs.core import SPATIAL_NAMES, Channel, TaskCore, dof_names
+from octarm_gym.envs.spatial_arm import (
+    check_gravity_3d,
+    curvature_disk_reasons,
+    sample_spatial_plant,
+    setup_spatial_arm,
+)
 from octarm_gym.model.planar_kinematics import planar_backbone, planar_points, planar_tip
 from octarm_gym.model.spatial_kinematics import spatial_backbone, spatial_jacobian, spatial_tip
 
-LEVELS = ("kinematic", "dynamic")
+LEVELS = ("kinematic", "dynamic", "dynamic_3d")
 MODES = ("cc", "cl", "co", "general")
 INITS = ("random", "thesis")
 GOAL_VARIABLES = ("free", "random_subset")
@@ -48,6 +59,13 @@ class SelfMotionCore(TaskCore):
     task = "self_motion"
     env_id = "OctArm/SelfMotion-v0"
     extra_kwargs = ("level", "mode", "init")
+    models = C.MODELS  # appendix_d at the dynamic level only
+
+    def _check_gravity(self, value: Any, magnitude: float) -> np.ndarray:
+        if self.config["level"] != "dynamic_3d":
+            return super()._check_gravity(value, magnitude)
+        self.gravity_vector = check_gravity_3d(value, magnitude)
+        return self.gravity_vector[[0, 2]]  # the planar parameters keep (gX, gZ)
 
     def _setup_task(self) -> None:
         cfg, kw = self.config, self.kwargs
@@ -84,35 +102,43 @@ class SelfMotionCore(TaskCore):
                 raise ValueError(f"mode applies to level='kinematic' only; for level='dynamic' "
                                  f"it must be None, got {kw['mode']!r}")
             self.mode = None
-            self._setup_dynamic_planar()
-            dyn = cfg["dynamic"]
-            self.free = np.ones(6, bool)
+            if self.level == "dynamic_3d":  # the spatial 3-section arm, SpatialPCC (issue 13)
+                setup_spatial_arm(self)
+                dyn = cfg["dynamic_3d"]
+                self._tip_fn = self.nominal_model.tip
+                self.render_3d = True
+                tip_dim = 3
+            else:
+                self._setup_dynamic_planar()
+                dyn = cfg["dynamic"]
+                self._tip_fn = planar_tip
+                tip_dim = 2
+            self.free = np.ones(len(self.q_names), bool)
             self._thesis_q = np.asarray(dyn["thesis_q"], float)
             self._rand = dyn["random_init"]
-            self._tip_fn = planar_tip
             self._tip_rows = slice(None)
-            tip_dim = 2
         if self.level == "kinematic":
             tip_dim = 3
+        n_q = len(self.q_names)
         self.range = self.q_max - self.q_min
-        L = float(np.sum(self.q_max[0::3] if self.level == "kinematic" else self.q_max[0::2]))
+        L = float(np.sum(self.q_max[0::3] if self.level != "dynamic" else self.q_max[0::2]))
         tip_box = (np.full(tip_dim, -L), np.full(tip_dim, L))
-        self.channels = self._q_channels(with_qd=self.level == "dynamic") + [
+        self.channels = self._q_channels(with_qd=self.level != "kinematic") + [
             Channel("tip", *tip_box, measured=True),
             Channel("tip_target", *tip_box),
             Channel("shape_goal", self.q_min.copy(), self.q_max.copy()),
-            Channel("goal_mask", np.zeros(6), np.ones(6)),
+            Channel("goal_mask", np.zeros(n_q), np.ones(n_q)),
         ]
         B = self.B
         self.tip_target = np.zeros((B, tip_dim))
         self.goal = self.q.copy()
         self.goal_mask = np.tile(self.free.astype(float), (B, 1))
         # shape_error^2 = sum_i _shape_w[b, i] (q_i - goal_i)^2, the mean over the goal variables
-        self._shape_w = np.zeros((B, 6))
+        self._shape_w = np.zeros((B, n_q))
         self._w_tip = self.tip_weight / self.tip_scale ** 2
         self._w_shape = self.shape_weight / self.shape_scale ** 2
-        self._w_act = self.action_weight / 6.0
-        self._walk = np.zeros((B, 6))
+        self._w_act = self.action_weight / float(n_q)
+        self._walk = np.zeros((B, n_q))
         self._walk_len = np.zeros(B)
         self._tip = np.zeros((B, tip_dim))
 
@@ -157,6 +183,8 @@ class SelfMotionCore(TaskCore):
             jit = np.array([r["s_jitter"] * q[0], r["k_jitter"], r["phi_jitter"],
                             r["s_jitter"] * q[3], r["k_jitter"], r["phi_jitter"]])
             return q + rng.uniform(-1.0, 1.0, size=6) * jit
+        if self.level == "dynamic_3d":
+            return self._initial_q_3d(rng)
         n = 2 if self.level == "kinematic" else self.nominal_params.n_sections
         k_lo, k_hi = r["k_range"]
         tries = 1 if self.level == "kinematic" else 20
@@ -170,10 +198,27 @@ class SelfMotionCore(TaskCore):
                 return q
         return self._thesis_q.copy()
 
+    def _initial_q_3d(self, rng: np.random.Generator) -> np.ndarray:
+        """A bent spatial shape at rest: ``s ~ s0 (1 +- s_jitter)``, ``|k| ~ U(k_range)`` in a
+        uniformly random bending plane per section, resampled until it is statically holdable."""
+        r, s0 = self._rand, self.nominal_params.s0
+        n = s0.shape[0]
+        k_lo, k_hi = r["k_range"]
+        for _ in range(20):
+            s = s0 * (1.0 + rng.uniform(-1.0, 1.0, size=n) * r["s_jitter"])
+            k = rng.uniform(k_lo, k_hi, size=n)
+            a = rng.uniform(0.0, 2.0 * np.pi, size=n)
+            q = np.stack([s, k * np.cos(a), k * np.sin(a)], axis=-1).reshape(-1)
+            if self._static_ok(q[None])[0]:
+                return q
+        return self._thesis_q.copy()
+
     def _tip_jac(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Tip ``(B, m)`` and tip Jacobian ``(B, m, 6)`` (one kinematics call when planar)."""
+        """Tip ``(B, m)`` and tip Jacobian ``(B, m, n_q)`` (one kinematics call when planar)."""
         if self.kinematic:
             return spatial_tip(q), spatial_jacobian(q)
+        if self.level == "dynamic_3d":
+            return self.nominal_model.tip(q), self.nominal_model.tip_jacobian(q)
         n = self.nominal_params.n_sections
         pos, jac, _ = planar_points(q, [n - 1], [1.0])
         return pos[:, 0], jac[:, 0]
@@ -182,15 +227,20 @@ class SelfMotionCore(TaskCore):
         """Rows whose static holding force is within ``max_static_fraction * tau_max``."""
         if self.level == "kinematic":
             return np.ones(q.shape[0], bool)
-        hold = self.nominal_model.terms(q, np.zeros_like(q)).h  # G + B + E at rest
+        # G + B + E at rest, where the model is defined (Appendix D: not near k = 0)
+        defined = getattr(self.nominal_model, "defined", None)
+        ok = np.ones(q.shape[0], bool) if defined is None else defined(q)
+        hold = np.zeros_like(q)
+        if ok.any():
+            hold[ok] = self.nominal_model.terms(q[ok], np.zeros_like(q[ok])).h
         frac = float(self._rand["max_static_fraction"])
-        return np.all(np.abs(hold) <= frac * self.nominal_params.tau_max, axis=-1)
+        return ok & np.all(np.abs(hold) <= frac * self.action_scale, axis=-1)
 
     def _reset_row(self, b: int, rng: np.random.Generator, options: dict[str, Any]) -> None:
         self.q[b] = self._initial_q(rng)
         self.qd[b] = 0.0
         # goal walk: a random initial direction in the free variables and a distance
-        v = rng.standard_normal(6) * self.free
+        v = rng.standard_normal(self.free.size) * self.free
         self._walk[b] = v / max(np.linalg.norm(v), 1e-12)
         self._walk_len[b] = rng.uniform(*self.goal_distance)
         mask = self.free.copy()
@@ -248,6 +298,18 @@ class SelfMotionCore(TaskCore):
             q = q + np.einsum("bij,bj->bi", np.linalg.pinv(Jw), err) * W
         return q
 
+    def _sample_plant(self, b: int, rng: np.random.Generator) -> None:
+        if self.level == "dynamic_3d" and self.mismatch:
+            sample_spatial_plant(self, b, rng)
+        else:
+            super()._sample_plant(b, rng)
+
+    def _limit_reasons(self, status: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        reasons, ended = super()._limit_reasons(status)
+        if self.level == "dynamic_3d":  # and the curvature disk |k_i| <= k_max
+            reasons, ended = curvature_disk_reasons(self, reasons, ended)
+        return reasons, ended
+
     def _physics(self, cmd: np.ndarray, active: np.ndarray | None):
         if not self.kinematic:
             return super()._physics(cmd, active)
@@ -290,6 +352,12 @@ class SelfMotionCore(TaskCore):
                     "ghost": spatial_backbone(self.goal[b], 12),
                     "target": self.tip_target[b].copy(), "time": float(self.t[b]),
                     "title": f"SelfMotion (kinematic, {self.mode})"}
+        if self.level == "dynamic_3d":
+            model = self.nominal_model
+            return {"backbone": model.backbone(self.q[b], 12),
+                    "ghost": model.backbone(self.goal[b], 12),
+                    "target": self.tip_target[b].copy(), "time": float(self.t[b]),
+                    "title": "SelfMotion (dynamic, 3-D)"}
         return {"backbone": planar_backbone(self.q[b], 12),
                 "ghost": planar_backbone(self.goal[b], 12),
                 "target": self.tip_target[b].copy(), "time": float(self.t[b]),
@@ -302,7 +370,9 @@ class SelfMotionEnv(OctArmEnv):
     Description:
         ``level="kinematic"`` (default): spatial 2-section arm, configuration-velocity
         actions, constraint ``mode`` cc (4.10) / cl (4.12) / co (4.14) / general (4.20);
-        ``level="dynamic"``: planar 3-section PCC arm, generalized-force actions. The goal
+        ``level="dynamic"``: planar 3-section PCC arm, generalized-force actions;
+        ``level="dynamic_3d"``: the spatial 3-section arm (9 DOF ``[s, kx, ky]`` per
+        section), generalized-force actions (9), the tip held in 3-D. The goal
         ``shape_goal`` is a configuration of the same self-motion manifold (same tip); the
         goal variables are marked by ``goal_mask``.
 
@@ -317,6 +387,8 @@ class SelfMotionEnv(OctArmEnv):
         ``shape_goal`` 12-17, ``goal_mask`` 18-23 (1 = goal variable).
         dynamic (28): ``q`` 0-5, ``qd`` 6-11, ``tip`` 12-13 (X, Z), ``tip_target`` 14-15,
         ``shape_goal`` 16-21, ``goal_mask`` 22-27.
+        dynamic_3d (42): ``q`` 0-8 ``[s1, kx1, ky1, ...]``, ``qd`` 9-17, ``tip`` 18-20,
+        ``tip_target`` 21-23, ``shape_goal`` 24-32, ``goal_mask`` 33-41.
 
     Rewards:
         ``1 / (1 + cost)`` per step (``termination_penalty`` subtracted on the step that

@@ -21,34 +21,51 @@ class TrackingCore(TaskCore):
     extra_kwargs = ("init_offset",)
     trajectories = CONFIG_TRAJECTORIES
 
+    models = C.MODELS
+
     def _setup_task(self) -> None:
         self._setup_dynamic_planar()
+        if self.model == "appendix_d" and self.trajectory not in self.fixed_trajectories:
+            raise ValueError(f"model='appendix_d' is undefined near k = 0 (|k_i| < 0.1 1/m), "
+                             f"which trajectory {self.trajectory!r} crosses; use one of "
+                             f"{list(self.fixed_trajectories)} (|k| >= 0.8 1/m throughout)")
+        self._setup_tracking()
+
+    # the deterministic trajectories, checked against the arm's limits at construction
+    fixed_trajectories: tuple[str, ...] = ("thesis_sim", "thesis_exp")
+
+    def _setup_tracking(self) -> None:
+        """Reward, reference bounds, trajectory and channels of a tracking task on the arm set
+        up before (planar or spatial: one weight and one reference channel per DOF)."""
         cfg = self.config
+        n = len(self.q_names)
         self.init_offset = float(cfg["init_offset"])
         if not (np.isfinite(self.init_offset) and self.init_offset >= 0):
             raise ValueError(f"init_offset must be a number >= 0, got {cfg['init_offset']!r}")
         rw = cfg["reward"]
         self.reward_weights = np.asarray(rw["weights"], float)
-        if self.reward_weights.shape != (6,) or np.any(self.reward_weights < 0) \
+        if self.reward_weights.shape != (n,) or np.any(self.reward_weights < 0) \
                 or self.reward_weights.sum() <= 0:
-            raise ValueError(f"reward.weights must be 6 non-negative numbers, not all zero, "
+            raise ValueError(f"reward.weights must be {n} non-negative numbers, not all zero, "
                              f"got {rw['weights']!r}")
         self.error_scale = C.check_positive("reward.error_scale", rw["error_scale"])
         self.action_weight = float(rw["action_weight"])
         span = self.q_max - self.q_min
         # cost = e^2 @ _w_err + |a|^2 * _w_act, reward = 1 / (1 + cost)
         self._w_err = self.reward_weights / self.reward_weights.sum() / (self.error_scale * span) ** 2
-        self._w_act = self.action_weight / 6.0
+        self._w_act = self.action_weight / float(self.action_scale.shape[0])
         self.qd_ref_max = C.per_dof(cfg["qd_ref_max"], self.q_names, "qd_ref_max")
         self.qdd_ref_max = C.per_dof(cfg["qdd_ref_max"], self.q_names, "qdd_ref_max")
         traj_cfg = {k: dict(v) for k, v in cfg["trajectories"].items()}
         for v in traj_cfg.values():
+            if "range_fraction" not in v:  # a fixed trajectory's settings
+                continue
             v["range_fraction"] = C.per_dof(v["range_fraction"], self.q_names,
                                             "trajectories.range_fraction")
         self._traj_cfg = traj_cfg
         # a template trajectory (fixed ones are used as is; random ones fix the array shapes)
         template = self._make_traj(np.random.default_rng(0))
-        if self.trajectory in ("thesis_sim", "thesis_exp"):
+        if self.trajectory in self.fixed_trajectories:
             lo, hi = template.bounds()[:2]
             bad = np.flatnonzero((lo < self.q_min) | (hi > self.q_max))
             if bad.size:
@@ -74,7 +91,7 @@ class TrackingCore(TaskCore):
         traj = self._make_traj(rng)
         self.desired.set_rows(np.array([b]), traj)
         ref = traj(0.0)
-        offset = rng.uniform(-1.0, 1.0, size=6) * self.init_offset * (self.q_max - self.q_min)
+        offset = rng.uniform(-1.0, 1.0, size=self.q.shape[1]) * self.init_offset * (self.q_max - self.q_min)
         self.q[b] = ref.q + offset
         self.qd[b] = ref.qd
         self._override_state(b, options)

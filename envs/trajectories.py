@@ -7,6 +7,9 @@ baselines and the reproduction scripts import them from here.
   :func:`thesis_sim` (thesis (3.24)), :func:`thesis_exp` (thesis (3.25)),
   :func:`random_sines` (smooth sums of sines inside the arm's limits) and
   :func:`smooth_steps` (steps with quintic, minimum-jerk transitions).
+* Spatial configuration space (``OctArm/SpatialTracking-v0``, order
+  ``[s1, kx1, ky1, ...]``): :func:`whirl` (3-D, built on (3.24)), the planar ones in the X-Z
+  plane (:func:`planar_in_spatial`), and the random ones per component.
 * Task space (``OctArm/Teleop-v0``, ``(X, Z)``): :func:`operator_thesis` (thesis (5.36)) and
   :func:`random_operator` (smooth sums of sines around a centre).
 
@@ -243,6 +246,58 @@ def make_config_trajectory(name: str, rng: np.random.Generator, q_min: np.ndarra
     raise ValueError(f"trajectory must be one of {list(CONFIG_TRAJECTORIES)}, got {name!r}")
 
 
+# ---------------------------------------------------------------- spatial configuration space
+def planar_in_spatial(traj: SineSum) -> SineSum:
+    """A planar trajectory ``[s1, k1, ...]`` as the spatial ``[s1, kx1, ky1, ...]`` with
+    ``ky = 0``: the same motion in the X-Z plane (``kx = k``, MODEL.md section 3)."""
+    def widen(a: np.ndarray) -> np.ndarray:  # per-DOF axis 0: (2n, ...) -> (3n, ...)
+        out = np.zeros((a.shape[0] // 2 * 3,) + a.shape[1:])
+        out[0::3], out[1::3] = a[0::2], a[1::2]
+        return out
+
+    return SineSum(widen(traj.offset), widen(traj.amp), widen(traj.omega), widen(traj.phase))
+
+
+def whirl(rate_hz: float = 0.125) -> SineSum:
+    """A 3-D trajectory built on thesis (3.24): the lengths of (3.24)
+    (``s1 = 0.35 + 0.01 sin 2pi t``, ``s2 = 0.35``, ``s3 = 0.4 + 0.01 sin 2pi t``) and its mean
+    curvature magnitudes ``|k| = 1, 2, 3`` 1/m, each section's bending plane turning about its
+    base tangent at ``rate_hz``, the sections 120 deg apart:
+    ``(kx_i, ky_i) = |k_i| (cos(w t + 2pi (i-1)/3), sin(w t + 2pi (i-1)/3))``, ``w = 2pi rate_hz``.
+    Order ``[s1, kx1, ky1, s2, kx2, ky2, s3, kx3, ky3]``."""
+    w, w_s = 2.0 * np.pi * float(rate_hz), 2.0 * np.pi
+    k = np.array([1.0, 2.0, 3.0])
+    lag = 2.0 * np.pi * np.arange(3) / 3.0
+    offset = np.zeros(9)
+    offset[0::3] = [0.35, 0.35, 0.4]
+    amp, omega, phase = np.zeros(9), np.zeros(9), np.zeros(9)
+    amp[0::3], omega[0::3] = [0.01, 0.0, 0.01], w_s
+    amp[1::3], omega[1::3], phase[1::3] = k, w, lag + np.pi / 2  # cos x = sin(x + pi/2)
+    amp[2::3], omega[2::3], phase[2::3] = k, w, lag
+    return SineSum(offset, amp[:, None], omega[:, None], phase[:, None])
+
+
+SPATIAL_TRAJECTORIES = ("whirl", "thesis_sim", "thesis_exp", "sines", "steps")
+
+
+def make_spatial_trajectory(name: str, rng: np.random.Generator, q_min: np.ndarray,
+                            q_max: np.ndarray, episode_seconds: float, cfg: dict,
+                            qd_max: np.ndarray | None = None,
+                            qdd_max: np.ndarray | None = None) -> SineSum | SmoothSteps:
+    """The desired trajectory ``name`` (one of :data:`SPATIAL_TRAJECTORIES`) of the spatial
+    arm in curvature-vector coordinates: :func:`whirl`, the thesis's planar (3.24)/(3.25) in
+    the X-Z plane (:func:`planar_in_spatial`), or the random ones of
+    :func:`make_config_trajectory` per component (``cfg`` as there)."""
+    if name == "whirl":
+        return whirl(float(cfg.get("whirl", {}).get("rate_hz", 0.125)))
+    if name in ("thesis_sim", "thesis_exp"):
+        return planar_in_spatial(thesis_sim() if name == "thesis_sim" else thesis_exp())
+    if name in ("sines", "steps"):
+        return make_config_trajectory(name, rng, q_min, q_max, episode_seconds, cfg, qd_max,
+                                      qdd_max)
+    raise ValueError(f"trajectory must be one of {list(SPATIAL_TRAJECTORIES)}, got {name!r}")
+
+
 # ---------------------------------------------------------------- task space (teleoperation)
 def operator_thesis() -> SineSum:
     """Thesis (5.36): ``x_d = [0.01 sin t, 1 + 0.01 cos t]`` (X, Z) [m]."""
@@ -282,4 +337,5 @@ __all__ = [
     "CONFIG_TRAJECTORIES", "OPERATOR_TRAJECTORIES", "Reference", "SineSum", "SmoothSteps",
     "thesis_sim", "thesis_exp", "random_sines", "smooth_steps", "make_config_trajectory",
     "operator_thesis", "random_operator", "make_operator_trajectory",
+    "SPATIAL_TRAJECTORIES", "planar_in_spatial", "whirl", "make_spatial_trajectory",
 ]

@@ -11,6 +11,8 @@ ENV_IDS = {
     "OctArm/ConfigTracking-v0": "octarm_gym.envs.tracking:ConfigTracking",
     "OctArm/SelfMotion-v0": "octarm_gym.envs.self_motion:SelfMotion",
     "OctArm/Teleop-v0": "octarm_gym.envs.teleop:Teleop",
+    "OctArm/Reach-v0": "octarm_gym.envs.reach:Reach",
+    "OctArm/SpatialTracking-v0": "octarm_gym.envs.spatial_tracking:SpatialTracking",
 }
 
 

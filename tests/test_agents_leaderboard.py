@@ -82,3 +82,72 @@ def test_the_training_evaluator_uses_the_leaderboard_beside_the_best_baseline(tm
     bad = tiny_config("tracking", "ppo", eval_task="tracking_thesis")
     with pytest.raises(ValueError, match="control_dt"):
         LeaderboardEvaluator(bad)
+
+
+def _config_with_trained(tmp_path, trained):
+    import yaml
+
+    from octarm_gym.config import load_yaml
+
+    data = load_yaml("leaderboard.yaml")
+    data["trained"] = trained
+    path = tmp_path / "lb.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_the_configs_trained_agents_rank_by_default_and_no_trained_leaves_them_out(
+        run_dir, tmp_path, capsys):
+    # a path relative to the config file's folder
+    import shutil
+
+    shutil.copytree(run_dir, tmp_path / "agents" / "shipped_agent")
+    config = _config_with_trained(tmp_path, ["agents/shipped_agent"])
+    common = ["leaderboard", "--config", str(config), "--quick", "--tasks", "tracking_sines",
+              "--scenarios", "nominal", "--episode-seconds", "0.3", "--workers", "1",
+              "--no-progress"]
+    for flag, expected in (([], True), (["--no-trained"], False)):
+        root = tmp_path / f"results{len(flag)}"
+        assert cli.main([*common, *flag, "--out", str(root)]) == 0, capsys.readouterr()
+        doc = json.loads((resolve_latest(root) / "leaderboard.json").read_text())
+        policies = {r["policy"] for r in doc["summary"]}
+        assert ("shipped_agent" in policies) is expected, policies
+        assert "computed_torque_pd" in policies  # beside the config's policies, not instead
+        if expected:
+            assert doc["metadata"]["policies"]["shipped_agent"]["kind"] == "trained"
+    # named explicitly with --policies: the agent alone beside the chosen ones
+    root = tmp_path / "results_named"
+    assert cli.main([*common, "--policies", "zero", "shipped_agent", "--out", str(root)]) == 0
+    doc = json.loads((resolve_latest(root) / "leaderboard.json").read_text())
+    assert {r["policy"] for r in doc["summary"]} == {"zero", "shipped_agent"}
+
+
+@pytest.mark.parametrize("trained, needle", [(["no_such_agent"], "no_such_agent"),
+                                             ("ppo_tracking", "must be a list"),
+                                             ([3], "names or paths")])
+def test_a_bad_trained_entry_is_one_line_before_any_episode(tmp_path, capsys, trained, needle):
+    config = _config_with_trained(tmp_path, trained)
+    out = tmp_path / "results"
+    assert cli.main(["leaderboard", "--config", str(config), "--quick", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("octarm: error:") and needle in err[0], err
+    assert not out.exists()
+
+
+def test_the_shipped_agents_are_complete_runs_the_packaged_config_ranks():
+    """Every agent of the packaged config's ``trained`` list is a shipped, finished run with
+    its model, normalization statistics and training curve."""
+    from octarm_gym.agents.run_dir import RunDir
+    from octarm_gym.agents.zoo import ZOO_DIR, shipped_names
+    from octarm_gym.apps.leaderboard.config import load_config
+    from octarm_gym.apps.leaderboard.policies import default_registry
+
+    cfg = load_config(None, default_registry())
+    assert cfg.trained, "the packaged leaderboard ranks no learned agent"
+    names = shipped_names()
+    for path in cfg.trained:
+        run = RunDir(path)
+        assert run.path.parent == ZOO_DIR and run.path.name in names
+        assert run.read_info()["status"] == "finished"
+        for name in ("model.zip", "vecnormalize.pkl", "config.yml", "training_curve.png"):
+            assert (run.path / name).is_file(), (run.path, name)

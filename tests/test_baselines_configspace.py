@@ -267,10 +267,10 @@ def test_floor_policies_on_every_task(env_id):
 # ---------------------------------------------------------------------------- registry
 def test_registry_names_and_tasks():
     assert {"computed_torque_pd", "sliding_mode", "zero", "random"} <= set(BASELINES)
-    assert baseline_tasks("sliding_mode") == ("tracking",)
-    assert baseline_tasks("computed_torque_pd") == ("tracking",)
-    assert set(baseline_tasks("zero")) == {"tracking", "self_motion", "teleop"}
-    assert set(baseline_tasks("random")) == {"tracking", "self_motion", "teleop"}
+    assert baseline_tasks("sliding_mode") == ("tracking", "spatial_tracking")
+    assert baseline_tasks("computed_torque_pd") == ("tracking", "spatial_tracking")
+    assert {"tracking", "self_motion", "teleop", "spatial_tracking"} <= set(baseline_tasks("zero"))
+    assert set(baseline_tasks("random")) == set(baseline_tasks("zero"))
 
 
 def test_make_baseline_errors():

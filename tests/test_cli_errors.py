@@ -106,6 +106,8 @@ CASES = [
     (["reproduce", "all", "--force", "--out", "/proc/self"], "cannot write there"),
     (["reproduce", "chapter5", "--force", "--out", "run"], "run/summary.json is not a readable"),
     (["reproduce", "chapter3", "--quick", "--bogus"], "unrecognized arguments: --bogus"),
+    (["reproduce", "chapter3", "--model", "maple"], "argument --model: invalid choice: 'maple'"),
+    (["reproduce", "all", "--model", "appendix_d"], "--model appendix_d applies to chapter3 only"),
 ]
 
 

@@ -30,6 +30,20 @@ VARIANTS = [
     ("OctArm/Teleop-v0", {}),
     ("OctArm/Teleop-v0", {"trajectory": "random", "actuation": "pneumatic",
                           "noise_snr_db": 40.0}),
+    ("OctArm/Reach-v0", {}),
+    ("OctArm/Reach-v0", {"n_obstacles": 2, "actuation": "pneumatic", "noise_snr_db": 40.0,
+                         "mismatch": True, "obs_delay_steps": 1}),
+    ("OctArm/Reach-v0", {"n_obstacles": 0}),
+    ("OctArm/Reach-v0", {"spatial": True, "n_obstacles": 2, "mismatch": True,
+                         "noise_snr_db": 40.0, "actuation": "pneumatic"}),
+    # the 9-DOF spatial arm (issue 13)
+    ("OctArm/SpatialTracking-v0", {}),
+    ("OctArm/SpatialTracking-v0", {"trajectory": "sines", "noise_snr_db": 40.0,
+                                   "mismatch": True, "obs_delay_steps": 2,
+                                   "gravity": (0.0, 4.0, 9.81)}),
+    ("OctArm/SpatialTracking-v0", {"trajectory": "steps", "actuation": "pneumatic"}),
+    ("OctArm/SelfMotion-v0", {"level": "dynamic_3d", "mismatch": True, "noise_snr_db": 40.0,
+                              "gravity": (0.0, 3.0, 9.81)}),
 ]
 
 

@@ -19,11 +19,13 @@ LAYOUTS = {
                                             ("shape_goal", 6), ("goal_mask", 6)],
     ("OctArm/Teleop-v0", None): [("q", 6), ("qd", 6), ("x_master", 2), ("xd_master", 2),
                                  ("xdd_master", 2), ("x_slave", 2), ("e2", 2)],
+    ("OctArm/Reach-v0", None): [("q", 6), ("qd", 6), ("tip", 2), ("target", 2),
+                                ("obstacles", 3)],
 }
 COMMON_INFO = {"time", "tau", "tau_command", "action_clipped", "action_nonfinite",
                "termination_reason"}
 TASK_INFO = {"tracking": {"config_error"}, "self_motion": {"tip_drift", "shape_error"},
-             "teleop": {"e1", "e2", "beta", "y_a"}}
+             "teleop": {"e1", "e2", "beta", "y_a"}, "reach": {"tip_error", "clearance"}}
 
 
 def test_registration_uses_string_entry_points_and_is_idempotent():
@@ -55,7 +57,7 @@ def test_observation_layout_attributes_and_info_keys(env_id, level):
     assert env.action_space.shape == (6,)
     assert np.all(env.action_space.low == -1) and np.all(env.action_space.high == 1)
     assert u.control_dt == pytest.approx(0.01) and u.physics_dt == pytest.approx(1e-3)
-    assert u.task in ("tracking", "self_motion", "teleop")
+    assert u.task in ("tracking", "self_motion", "teleop", "reach")
     if level == "kinematic":
         assert u.nominal_model is None and u.mode == "general"
         np.testing.assert_array_equal(u.action_scale, [0.1, 2.0, 0.5, 0.1, 2.0, 0.5])

@@ -20,6 +20,7 @@ CASES = [
     ("OctArm/SelfMotion-v0", {"level": "dynamic", **REALISTIC, "episode_seconds": 0.1}),
     ("OctArm/Teleop-v0", {"trajectory": "random", "actuation": "pneumatic", **REALISTIC,
                           "episode_seconds": 0.1}),
+    ("OctArm/Reach-v0", {"n_obstacles": 2, **REALISTIC, "episode_seconds": 0.1}),
 ]
 IDS = [f"{e.split('/')[1]}-{i}" for i, (e, _) in enumerate(CASES)]
 

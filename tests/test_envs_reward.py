@@ -25,6 +25,9 @@ TASKS = {
     "teleop": ("OctArm/Teleop-v0", {}, ["teleop_feedback_linearization"]),
     "teleop_thesis_start": ("OctArm/Teleop-v0", {"init": "thesis"},
                             ["teleop_feedback_linearization"]),
+    "reach": ("OctArm/Reach-v0", {"n_obstacles": 2}, ["resolved_rate_reach"]),
+    "reach_3d": ("OctArm/Reach-v0", {"n_obstacles": 2, "spatial": True},
+                 ["resolved_rate_reach"]),
 }
 
 

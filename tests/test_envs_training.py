@@ -13,14 +13,17 @@ import octarm_gym  # noqa: F401
 
 @pytest.mark.parametrize(("env_id", "kwargs"), [("OctArm/ConfigTracking-v0", {}),
                                                 ("OctArm/SelfMotion-v0", {}),
-                                                ("OctArm/Teleop-v0", {})])
+                                                ("OctArm/Teleop-v0", {}),
+                                                ("OctArm/SpatialTracking-v0", {}),
+                                                ("OctArm/SelfMotion-v0",
+                                                 {"level": "dynamic_3d"})])
 def test_rgb_array_frames_reuse_one_figure(env_id, kwargs):
     env = gym.make(env_id, render_mode="rgb_array", **kwargs)
     env.reset(seed=0)
     f0 = env.render()
     fig = env.unwrapped._renderer.fig
     for _ in range(5):
-        env.step(np.full(6, 0.3, np.float32))
+        env.step(np.full(env.action_space.shape, 0.3, np.float32))
     f1 = env.render()
     assert f0.shape == (320, 320, 3) and f0.dtype == np.uint8
     assert env.unwrapped._renderer.fig is fig  # artists updated, figure not rebuilt

@@ -2,7 +2,7 @@
 # (teleop_feedback_linearization, (5.13)-(5.37)), at the leaderboard's 1 kHz.
 OctArm/Teleop-v0:
   n_envs: 16
-  n_timesteps: !!float 1e6
+  n_timesteps: !!float 6e5
   policy: MlpPolicy
   normalize: true
   n_steps: 256
@@ -10,19 +10,19 @@ OctArm/Teleop-v0:
   n_epochs: 5
   gamma: 0.995
   gae_lambda: 0.95
-  learning_rate: !!float 3e-4
+  learning_rate: !!float 1e-4
   clip_range: 0.2
   ent_coef: 0.0
   # tiny exploration: teleop_feedback_linearization rides on the s1 length limit, and white
   # action noise of 0.5 % of tau_max at 1 kHz already ends its episodes within ~1 s
-  # ("left limits: s1 < s_min"); larger noise makes every training episode a crash
-  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-3.0)"
+  # ("left limits: s1 < s_min"); with residual_scale 0.02 the noise is e^-2 * 2 % = 0.27 %
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-2.0)"
   env_kwargs:
     control_hz: 1000
   env_wrapper:
     - octarm_gym.agents.residual_env.ResidualAction:
         residual_to: teleop_feedback_linearization
-        residual_scale: 0.1
+        residual_scale: 0.02            # 2 % of tau_max: FL rides on the s1 limit
 octarm:
   algo: ppo
   eval_task: teleop

@@ -1,7 +1,7 @@
 # OctArm/SelfMotion-v0 (thesis Chapter 4): keep the tip at its initial point while the
 # shape moves toward a goal on the free variables (a point of the same self-motion manifold).
 episode_seconds: 5.0
-level: kinematic                # kinematic (spatial 2-section, velocities) | dynamic (planar 3-section, forces)
+level: kinematic                # kinematic (spatial 2-section, velocities) | dynamic (planar 3-section, forces) | dynamic_3d (spatial 3-section, forces)
 mode: general                   # kinematic level: cc (4.10) | cl (4.12) | co (4.14) | general (4.20)
 init: random                    # random (seeded) | thesis (the fixed nominal shape below)
 reward:
@@ -43,4 +43,13 @@ dynamic:
   random_init:
     s_jitter: 0.1                # s ~ s0 (1 +- s_jitter)
     k_range: [1.0, 3.5]          # |k| ~ U(k_range), random signs
+    max_static_fraction: 0.8     # resample until the static holding force <= this * tau_max (goal too)
+dynamic_3d:
+  # spatial 3-section (SpatialPCC, q = [s, kx, ky] per section), 9 generalized forces; initial
+  # shape at rest, bent out of every plane. thesis_q: |k| = 2, 2.5, 3 1/m in bending planes
+  # at 0, 90 and 210 deg.
+  thesis_q: [0.38, 2.0, 0.0, 0.34, 0.0, 2.5, 0.38, -2.598076211353316, -1.5]
+  random_init:
+    s_jitter: 0.1                # s ~ s0 (1 +- s_jitter)
+    k_range: [1.0, 3.5]          # |k| ~ U(k_range) in a uniformly random bending plane
     max_static_fraction: 0.8     # resample until the static holding force <= this * tau_max (goal too)

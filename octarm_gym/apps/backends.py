@@ -297,8 +297,13 @@ def make_backend(name: str, workers: int | None = None, address: str | None = No
     return RayBackend(address, workers, cpus_per_job=cpus_per_job, graceful=graceful)
 
 
-def add_backend_arguments(parser: Any, what: str) -> None:
-    """``--backend {process,ray}`` and ``--address ADDR``; ``what``: the jobs, e.g. 'episodes'."""
+def add_backend_arguments(parser: Any, what: str, workers: bool = False) -> None:
+    """``--backend {process,ray}`` and ``--address ADDR``; ``what``: the jobs, e.g. 'episodes';
+    ``workers``: also ``--workers K`` (how many jobs at the same time)."""
+    if workers:
+        parser.add_argument("--workers", type=int, default=None, metavar="K",
+                            help=f"{what} at the same time (default: the process backend "
+                                 f"min(their number, CPUs); Ray as many as the cluster's CPUs)")
     parser.add_argument("--backend", choices=BACKENDS, default="process",
                         help=f"where the {what} run: 'process' (this machine's worker processes, "
                              f"default) or 'ray' (Ray tasks; needs {RAY_INSTALL})")

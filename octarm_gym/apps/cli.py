@@ -40,6 +40,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
                   "re-run the thesis simulation studies and write their figures"),
     "train": ("octarm_gym.apps.commands.train",
               "train an agent from a config (stable-baselines3) into a run directory"),
+    "tune": ("octarm_gym.apps.commands.tune",
+             "search an agent config's hyperparameters with Optuna (one training per trial)"),
     "evaluate": ("octarm_gym.apps.commands.evaluate",
                  "the leaderboard metrics of one policy (a trained run, an ONNX file, a baseline)"),
     "export": ("octarm_gym.apps.commands.export",

@@ -50,6 +50,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--runs", nargs="+", metavar="DIR",
                         help="add trained agents: run directories of octarm train (or folders "
                              "of runs with a 'latest', or .onnx files), ranked as kind trained")
+    parser.add_argument("--no-trained", action="store_true",
+                        help="leave out the config's learned agents (its 'trained' list: the "
+                             "shipped reference agents)")
     parser.add_argument("--policy", dest="user_policies", nargs="+", metavar="MODULE:CALLABLE",
                         help="add your own policies: callable(env, **overrides) -> policy "
                              "(docs/INTERFACES.md)")
@@ -96,11 +99,17 @@ def run(args: argparse.Namespace, registry: Any = None, console: Any = None) -> 
         backend = backend_from_args(args, workers)  # Ray missing: the line says how to install
         base = load_config(args.config, registry)
         policies = args.policies
+        # the config's learned agents: registered (so --policies can name them), and ranked
+        # by default beside the config's policies
+        shipped = ([] if getattr(args, "no_trained", False)
+                   else add_entries(registry, list(base.trained), None, base))
         extra = add_entries(registry, getattr(args, "runs", None),
                             getattr(args, "user_policies", None), base)
-        if extra:  # the chosen (or the config's, or the quick profile's) policies + extra
+        if extra or (shipped and not policies):
+            # the chosen (or the config's, or the quick profile's) policies + extra
             profile = (base.quick or {}).get("policies") if args.quick else None
-            policies = [*(policies or profile or base.policies), *extra]
+            policies = [*(policies or profile or base.policies),
+                        *([] if policies else shipped), *extra]
         cfg = base.select(
             registry, quick=args.quick, tasks=args.tasks, scenarios=args.scenarios,
             policies=policies, episodes=args.episodes, seeds=args.seeds,
@@ -138,6 +147,9 @@ def run(args: argparse.Namespace, registry: Any = None, console: Any = None) -> 
     if not args.force:
         update_latest(out)
     print_tables(plan, rows, console)
+    from octarm_gym.apps.leaderboard.seed_spread import print_seed_groups, seed_group_rows
+
+    print_seed_groups(seed_group_rows(plan, rows), console)
     failed = sum(r.failed for r in outcome.results)
     console.print(f"{len(outcome.results)} episodes in {wall:.1f} s ({failed} failed); "
                   f"results in {out}")

@@ -1,4 +1,5 @@
-"""``octarm reproduce {chapter3, chapter4, chapter5, all} [--out ROOT] [--quick] [--force]``.
+"""``octarm reproduce {chapter3, chapter4, chapter5, all} [--out ROOT] [--quick] [--force]
+[--model pcc|appendix_d]``.
 
 Re-runs the thesis's simulation studies (``octarm_gym.apps.reproduce.chapterN.run``) and
 writes their PNG figures and ``summary.json`` (one key per chapter) into a new timestamped
@@ -6,7 +7,9 @@ run folder under ``--out`` (default ``results/reproduce/``); ``ROOT/latest`` poi
 newest (:mod:`octarm_gym.apps.run_dirs`). ``--force --out DIR`` writes into ``DIR`` itself,
 e.g. ``results/reproduce/latest``: the chapters re-run replace their figures and their keys of
 ``DIR/summary.json``, the other chapters' keys are kept. Without ``--force`` no existing
-``summary.json`` is ever read, merged into or replaced.
+``summary.json`` is ever read, merged into or replaced. ``--model appendix_d`` (chapter 3
+only) runs the plant and the controllers' nominal model on the thesis's printed Appendix D
+model instead of the PCC model.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ from typing import Any
 
 from octarm_gym.apps.errors import UsageError, user_input
 from octarm_gym.apps.run_dirs import add_output_arguments
+from octarm_gym.envs.config import MODELS
 
 NAME = "reproduce"
 HELP = "re-run the thesis simulation studies and write their figures"
@@ -37,6 +41,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                          "keep their summary.json entries")
     parser.add_argument("--quick", action="store_true",
                         help="shorter simulations (a smoke test of the figures, not the numbers)")
+    parser.add_argument("--model", choices=MODELS, default="pcc",
+                        help="plant and nominal model of the chapter 3 runs: 'pcc' (default, "
+                        "MODEL.md 3) or 'appendix_d' (the thesis's printed Appendix D model)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -73,6 +80,11 @@ def run(args: argparse.Namespace) -> int:
     from octarm_gym.apps.run_dirs import reserve_run_dir, update_latest
 
     chapters = list(CHAPTERS) if args.chapter == "all" else [args.chapter]
+    model = getattr(args, "model", "pcc")
+    if model != "pcc" and chapters != ["chapter3"]:
+        raise UsageError(f"--model {model} applies to chapter3 only (the Appendix D model is "
+                         "undefined near k = 0, where the chapter 4 and 5 studies go)")
+    extra = {} if model == "pcc" else {"model": model}
     with user_input():  # everything checked before any simulation
         modules = {ch: _chapter_module(ch) for ch in chapters}
         total = sum(mod.count_episodes() for mod in modules.values())
@@ -87,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
                 log.info("%s: running%s ...", ch, " (quick)" if args.quick else "")
                 t0 = time.perf_counter()
                 result = mod.run(out, quick=bool(args.quick), progress=lambda what, ch=ch: (
-                    bar.update(task, advance=1, description=f"{ch} {what}")))
+                    bar.update(task, advance=1, description=f"{ch} {what}")), **extra)
                 log.info("%s: done in %.1f s", ch, time.perf_counter() - t0)
                 summary[ch] = result
                 write_json(summary_path, summary)  # after each chapter: partial results survive

@@ -1,4 +1,4 @@
-"""``octarm train CONFIG [--set key=value ...] [--out DIR] [--resume] [--seed N]``.
+"""``octarm train CONFIG [--set key=value ...] [--out DIR] [--resume] [--seed N | --seeds 0-4]``.
 
 Trains the agent of an agent config (``configs/agents/<name>.yml`` by name, or a YAML file;
 rl-zoo3's hyperparameter format, :mod:`octarm_gym.agents.config`) with stable-baselines3
@@ -8,25 +8,44 @@ During training the policy is evaluated every ``octarm.eval_freq`` steps on the
 leaderboard's episodes of ``octarm.eval_task`` with the leaderboard's metrics, beside the
 strongest baseline (:class:`~octarm_gym.apps.leaderboard.training_eval.LeaderboardEvaluator`).
 
+``--seeds 0-4`` trains once per seed (``octarm.seed``), in parallel where CPUs allow, on
+the ``--backend`` (this machine's worker processes, or Ray tasks): the timestamped folder is
+then a seed group (:mod:`octarm_gym.apps.seed_groups`) with one run directory per seed and
+a ``summary.json``/``summary.md`` of the final evaluation metrics (mean and spread).
+
 ``--resume`` continues a run: ``--out`` (or CONFIG itself) is the run directory, or a root
-whose ``latest`` is. Ctrl-C stops at the next step and writes a checkpoint (exit 130);
-``--resume`` then continues from it.
+whose ``latest`` is; or a seed group, whose unfinished seeds continue. Ctrl-C stops at the
+next step and writes a checkpoint (exit 130); ``--resume`` then continues from it.
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
+import os
+import shutil
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from octarm_gym.apps.backends import add_backend_arguments
 from octarm_gym.apps.errors import UsageError, user_input
 
 NAME = "train"
 HELP = "train an agent from a config (stable-baselines3) into a run directory"
 DEFAULT_ROOT = "runs"
+REFERENCE = "reference.json"
 
 log = logging.getLogger(__name__)
+
+
+def _seeds_type(text: str) -> list[int]:
+    from octarm_gym.apps.seed_groups import parse_seeds
+
+    try:
+        return parse_seeds(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("--seeds ")) from None
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -39,45 +58,104 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "env_kwargs.trajectory=steps, octarm.eval_freq=0 (repeat --set for more)")
     parser.add_argument("--out", default=None, metavar="DIR",
                         help=f"root folder of the runs (default: {DEFAULT_ROOT}/<config>/); "
-                             "with --resume or --force: the run directory itself")
+                             "with --resume or --force: the run directory (or seed group) itself")
     parser.add_argument("--resume", action="store_true",
                         help="continue the run in --out (or its 'latest') from its newest "
-                             "checkpoint")
+                             "checkpoint; for a seed group, its unfinished seeds")
     parser.add_argument("--force", action="store_true",
                         help="train into --out itself instead of a new timestamped folder")
-    parser.add_argument("--seed", type=int, default=None, metavar="N",
-                        help="seed of the envs and the model (octarm.seed)")
+    seeds = parser.add_mutually_exclusive_group()
+    seeds.add_argument("--seed", type=int, default=None, metavar="N",
+                       help="seed of the envs and the model (octarm.seed)")
+    seeds.add_argument("--seeds", type=_seeds_type, default=None, metavar="SEEDS",
+                       help="train once per seed (e.g. 0-4 or 0,2,7) into a seed group: one "
+                            "run directory per seed and a summary of their final evaluation")
+    add_backend_arguments(parser, "trainings of --seeds", workers=True)
     parser.add_argument("--leaderboard-config", default=None, metavar="YAML",
                         help="leaderboard config whose task evaluates the agent "
                              "(default: the packaged one)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def _resume_dir(args: argparse.Namespace, name: str) -> Path:
+# ------------------------------------------------------------------ one training
+def check_config(cfg: Any, leaderboard_config: str | None) -> None:
+    """Everything a training checks before it starts: the env kwargs and the evaluation
+    task (ValueError)."""
+    from octarm_gym.agents.training_env import make_policy_env
+
+    make_policy_env(cfg).close()  # bad env_kwargs: an error now, not after the set-up
+    if int(cfg.run["eval_freq"]) > 0:
+        from octarm_gym.apps.leaderboard.training_eval import choose_task
+
+        choose_task(cfg, load_leaderboard(leaderboard_config))  # a bad task: now
+
+
+def train_run(cfg: Any, run_dir: Path, *, resume: bool = False,
+              leaderboard_config: str | None = None, progress: bool = True,
+              console: Any = None, announce: bool = True) -> Any:
+    """Train ``cfg`` into ``run_dir`` with the leaderboard's evaluator (when
+    ``octarm.eval_freq`` > 0; its baseline reference cached in ``run_dir/reference.json``);
+    the :class:`~octarm_gym.agents.train.TrainResult`. ``announce``: print what it does."""
+    from octarm_gym.agents.train import train
+
+    evaluator = None
+    if int(cfg.run["eval_freq"]) > 0:
+        from octarm_gym.apps.leaderboard.training_eval import LeaderboardEvaluator
+
+        evaluator = LeaderboardEvaluator(cfg, leaderboard_config,
+                                         cache=Path(run_dir) / REFERENCE)
+        if announce:
+            print(f"evaluating every {cfg.run['eval_freq']:,} steps on {evaluator.task}/"
+                  f"{evaluator.scenario} ({cfg.run['eval_episodes']} leaderboard seeds), "
+                  f"strongest baseline {evaluator.reference_name}: {evaluator.rank_by} "
+                  f"{evaluator.reference.get(evaluator.rank_by, float('nan')):.4g}",
+                  flush=True)
+    return train(cfg, run_dir, resume=resume, evaluator=evaluator, progress=progress,
+                 console=console)
+
+
+def _resume_dir(args: argparse.Namespace, name: str, group_ok: bool = False) -> Path:
     from octarm_gym.agents.run_dir import RunDir
     from octarm_gym.apps.run_dirs import resolve_latest
+    from octarm_gym.apps.seed_groups import is_group
 
     candidates = [Path(args.out)] if args.out else []
     if not args.out:
         if Path(args.config).is_dir():
             candidates.append(Path(args.config))
         candidates.append(Path(DEFAULT_ROOT) / name)
+
+    def fits(p: Path) -> bool:
+        return RunDir(p).is_run() or (group_ok and is_group(p))
+
     for c in candidates:
-        if RunDir(c).is_run():
+        if fits(c):
             return c
         latest = resolve_latest(c) if c.is_dir() else None
-        if latest is not None and RunDir(latest).is_run():
+        if latest is not None and fits(latest):
             return latest
-    raise UsageError(f"--resume: no run found in {', '.join(map(str, candidates))} "
-                     f"(a run directory has a config.yml)")
+    what = "a run directory has a config.yml" + (", a seed group a summary.json"
+                                                  if group_ok else "")
+    raise UsageError(f"--resume: no run found in {', '.join(map(str, candidates))} ({what})")
+
+
+def _config_source(args: argparse.Namespace) -> str:
+    """CONFIG, or with --resume of a seed group given as CONFIG, its first run's config."""
+    from octarm_gym.apps.seed_groups import group_runs, is_group
+
+    if args.resume and is_group(args.config):
+        runs = group_runs(args.config)
+        if runs:
+            return str(runs[0])
+    return args.config
 
 
 def run(args: argparse.Namespace, console: Any = None) -> int:
     from octarm_gym.agents.config import load_agent_config
     from octarm_gym.agents.run_dir import RunDir
     from octarm_gym.agents.train import check_resumable
-    from octarm_gym.agents.training_env import make_policy_env
     from octarm_gym.apps.run_dirs import reserve_run_dir, update_latest
+    from octarm_gym.apps.seed_groups import is_group
 
     with user_input():
         overrides = list(args.overrides)
@@ -85,19 +163,30 @@ def run(args: argparse.Namespace, console: Any = None) -> int:
             if args.seed < 0:
                 raise UsageError(f"--seed must be >= 0, got {args.seed}")
             overrides.append(f"octarm.seed={args.seed}")
-        cfg = load_agent_config(args.config, overrides)
-        make_policy_env(cfg).close()  # bad env_kwargs: an error now, not after the set-up
-        evaluator = None
-        if int(cfg.run["eval_freq"]) > 0:
-            from octarm_gym.apps.leaderboard.training_eval import LeaderboardEvaluator, choose_task
-
-            choose_task(cfg, _leaderboard(args.leaderboard_config))  # a bad task: now
+        if args.workers is not None and args.workers < 1:
+            raise UsageError(f"--workers must be >= 1, got {args.workers}")
+        cfg = load_agent_config(_config_source(args), overrides)
+        group = None
         if args.resume:
-            run_dir = _resume_dir(args, cfg.name)
+            found = _resume_dir(args, cfg.name, group_ok=True)
+            group = found if is_group(found) else None
+            if group is None and args.seeds is not None:
+                raise UsageError(f"--resume --seeds: {found} is a single run, not a seed group")
+        seeds = args.seeds is not None or group is not None
+        if not seeds and (args.backend != "process" or args.address is not None
+                          or args.workers is not None):
+            raise UsageError("--backend, --address and --workers apply to --seeds (a single "
+                             "training runs in this process)")
+    if seeds:  # checks its own input first, then trains (outside user_input: real errors)
+        return _run_seeds(args, cfg, group, console)
+    with user_input():
+        check_config(cfg, args.leaderboard_config)
+        if args.resume:
+            run_dir = found
             check_resumable(load_agent_config(RunDir(run_dir).config), cfg)
         else:
             out = Path(args.out) if args.out else Path(DEFAULT_ROOT) / cfg.name
-            if args.force and RunDir(out).is_run():
+            if args.force and (RunDir(out).is_run() or is_group(out)):
                 raise UsageError(f"--force --out {out}: holds a run already; --resume "
                                  f"continues it")
             run_dir = reserve_run_dir(out, force=args.force)
@@ -105,18 +194,9 @@ def run(args: argparse.Namespace, console: Any = None) -> int:
         update_latest(run_dir)  # the newest run, also while it trains (--resume finds it)
     print(f"training {cfg.name} ({cfg.algo}, {cfg.env_id}, {cfg.n_timesteps:,} steps, "
           f"{cfg.n_envs} envs) into {run_dir}", flush=True)
-    if int(cfg.run["eval_freq"]) > 0:
-        evaluator = LeaderboardEvaluator(cfg, args.leaderboard_config,
-                                         cache=Path(run_dir) / "reference.json")
-        print(f"evaluating every {cfg.run['eval_freq']:,} steps on {evaluator.task}/"
-              f"{evaluator.scenario} ({cfg.run['eval_episodes']} leaderboard seeds), "
-              f"strongest baseline {evaluator.reference_name}: "
-              f"{evaluator.rank_by} {evaluator.reference.get(evaluator.rank_by, float('nan')):.4g}",
-              flush=True)
-    from octarm_gym.agents.train import train
-
-    result = train(cfg, run_dir, resume=args.resume, evaluator=evaluator,
-                   progress=not args.no_progress, console=console)
+    result = train_run(cfg, run_dir, resume=args.resume,
+                       leaderboard_config=args.leaderboard_config,
+                       progress=not args.no_progress, console=console)
     ev = result.last_evaluation
     print(f"{result.status}: {result.steps:,} steps ({result.session_steps:,} in "
           f"{result.wall_seconds:.0f} s, {result.steps_per_second:,.0f} steps/s)"
@@ -125,8 +205,190 @@ def run(args: argparse.Namespace, console: Any = None) -> int:
     return 130 if result.status == "interrupted" else 0
 
 
-def _leaderboard(path: str | None) -> Any:
+def load_leaderboard(path: str | None) -> Any:
+    """The leaderboard config (None: the packaged one) with the default registry."""
     from octarm_gym.apps.leaderboard.config import load_config
     from octarm_gym.apps.leaderboard.policies import default_registry
 
     return load_config(path, default_registry())
+
+
+# ------------------------------------------------------------------ several seeds
+@dataclass(frozen=True)
+class TrainJob:
+    """One training of a seed group or a tuning trial (picklable: shipped to a worker
+    process or a Ray task)."""
+
+    key: int  # the seed of a seed group, the number of a trial
+    cfg: Any  # the AgentConfig to train
+    run_dir: str  # absolute: a Ray worker may run elsewhere
+    resume: bool = False
+    leaderboard_config: str | None = None
+
+
+def run_record(run_dir: str | Path, result: Any = None) -> dict[str, Any]:
+    """What a seed group's summary keeps of one run: from its ``run.json`` (status, steps,
+    wall seconds, the last evaluation's metrics)."""
+    from octarm_gym.agents.run_dir import RunDir
+
+    try:
+        info = RunDir(run_dir).read_info()
+    except ValueError:
+        info = {}
+    rec: dict[str, Any] = {"status": info.get("status", "not started"),
+                           "steps": info.get("steps", 0),
+                           "wall_seconds": info.get("wall_seconds"),
+                           "steps_per_second": info.get("steps_per_second")}
+    if result is not None:
+        rec["status"] = result.status
+    final = info.get("last_evaluation")
+    if final:
+        rec["final_evaluation"] = {k: v for k, v in final.items() if k != "step"}
+        rec["evaluated_at_step"] = final.get("step")
+    if info.get("error"):
+        rec["error"] = info["error"]
+    return rec
+
+
+def train_job(job: TrainJob) -> dict[str, Any]:
+    """Run one job's training (:func:`train_run`); its :func:`run_record`."""
+    result = train_run(job.cfg, Path(job.run_dir), resume=job.resume,
+                       leaderboard_config=job.leaderboard_config, progress=False,
+                       announce=False)
+    return run_record(job.run_dir, result)
+
+
+def _seed_jobs(args: argparse.Namespace, cfg: Any, group: Path | None,
+               overrides: list[str]) -> tuple[Path, list[int], list[TrainJob], dict[int, Any]]:
+    """The group folder, its seeds, the jobs to run, and the records of seeds already done
+    (a resumed group). Checks everything first (ValueError)."""
+    from octarm_gym.agents.config import load_agent_config
+    from octarm_gym.agents.run_dir import RunDir
+    from octarm_gym.agents.train import check_resumable
+    from octarm_gym.apps.run_dirs import reserve_run_dir
+    from octarm_gym.apps.seed_groups import read_summary, seed_dir_name
+
+    lb = None if args.leaderboard_config is None else str(Path(args.leaderboard_config).resolve())
+    if group is not None:
+        seeds = [int(s) for s in (read_summary(group) or {}).get("seeds", [])]
+        if args.seeds is not None and list(args.seeds) != seeds:
+            raise ValueError(f"--resume --seeds {args.seeds}: the group {group} has the seeds "
+                             f"{seeds}")
+    else:
+        seeds = list(args.seeds)
+        out = Path(args.out) if args.out else Path(DEFAULT_ROOT) / cfg.name
+        if args.force and (RunDir(out).is_run() or read_summary(out) is not None):
+            raise ValueError(f"--force --out {out}: holds a run already; --resume continues it")
+    cfgs = {s: load_agent_config(cfg.source, [*overrides, f"octarm.seed={s}"]) for s in seeds}
+    check_config(cfgs[seeds[0]], lb)
+    if group is None:
+        group = reserve_run_dir(out, force=args.force)
+    group = group.resolve()
+    jobs, done = [], {}
+    for s in seeds:
+        run_dir = group / seed_dir_name(s)
+        resume = RunDir(run_dir).is_run()
+        if resume:
+            check_resumable(load_agent_config(RunDir(run_dir).config), cfgs[s])
+            rec = run_record(run_dir)
+            if rec["status"] == "finished" and rec["steps"] >= cfgs[s].n_timesteps:
+                done[s] = rec
+                continue
+        jobs.append(TrainJob(s, cfgs[s], str(run_dir), resume, lb))
+    return group, seeds, jobs, done
+
+
+def share_reference(cfg: Any, lb: str | None, group: Path, jobs: list[TrainJob],
+                    workers: int | None = None) -> None:
+    """The baselines' reference of the evaluation, computed once for the group (or tuning)
+    and copied into each job's run directory (the trainings read it instead of recomputing
+    it); prints what the evaluation is. ``workers``: processes for the baselines' episodes
+    (None: the leaderboard's default; 1: in this process)."""
+    if int(cfg.run["eval_freq"]) <= 0:
+        return
+    from octarm_gym.apps.leaderboard.training_eval import LeaderboardEvaluator
+
+    ev = LeaderboardEvaluator(cfg, lb, cache=group / REFERENCE, workers=workers)
+    print(f"evaluating every {cfg.run['eval_freq']:,} steps on {ev.task}/{ev.scenario} "
+          f"({cfg.run['eval_episodes']} leaderboard seeds), strongest baseline "
+          f"{ev.reference_name}: {ev.rank_by} "
+          f"{ev.reference.get(ev.rank_by, float('nan')):.4g}", flush=True)
+    if not (group / REFERENCE).is_file():
+        return
+    for job in jobs:
+        target = Path(job.run_dir) / REFERENCE
+        if not target.is_file():
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(group / REFERENCE, target)
+
+
+def _run_seeds(args: argparse.Namespace, cfg: Any, group: Path | None, console: Any) -> int:
+    """``--seeds``: one training per seed on the backend, then the group's summary."""
+    import contextlib
+
+    from rich.console import Console
+
+    from octarm_gym.apps.backends import backend_from_args
+    from octarm_gym.apps.progress import progress_bar
+    from octarm_gym.apps.run_dirs import update_latest
+    from octarm_gym.apps.seed_groups import read_summary, summarize_group, write_summary
+
+    overrides = list(args.overrides)
+    with user_input():
+        resumed = group is not None
+        workers = args.workers
+        if args.backend == "process" and workers is None:
+            n = len(args.seeds) if args.seeds else 1
+            workers = max(1, min(n, os.cpu_count() or 1))
+        backend = backend_from_args(args, workers, graceful=True)
+        group, seeds, jobs, records = _seed_jobs(args, cfg, group, overrides)
+        name = (read_summary(group) or {}).get("config", cfg.name) if resumed else cfg.name
+        backend.start()  # a cluster that cannot be joined: before any training
+    status = "finished"
+    try:
+        if not resumed and not args.force:
+            update_latest(group)
+        write_summary(group, summarize_group(name, seeds, records))
+        print(f"training {cfg.name} ({cfg.algo}, {cfg.env_id}, {cfg.n_timesteps:,} steps, "
+              f"{cfg.n_envs} envs) with seeds {seeds} into {group}: {len(jobs)} training(s) "
+              f"on {backend.describe()}", flush=True)
+        share_reference(jobs[0].cfg if jobs else cfg, jobs[0].leaderboard_config if jobs
+                         else None, group, jobs)
+        bar = progress_bar(not args.no_progress, Console(stderr=True))
+        with bar:
+            task = bar.add_task("trainings", total=len(jobs))
+            try:
+                with contextlib.closing(backend.map(train_job, jobs)) as outcomes:
+                    for i, rec, why in outcomes:
+                        job = jobs[i]
+                        if why is not None:  # the job raised, or its worker died
+                            rec = {**run_record(job.run_dir), "status": "failed", "error": why}
+                        records[job.key] = rec
+                        write_summary(group, summarize_group(name, seeds, records))
+                        bar.advance(task)
+                        ev = rec.get("final_evaluation") or {}
+                        print(f"seed {job.key}: {rec['status']}, {rec.get('steps', 0):,} steps"
+                              + (f", final return {ev['return']:.4g}" if "return" in ev else "")
+                              + (f" ({rec['error']})" if rec.get("error") else ""), flush=True)
+                        if rec["status"] == "interrupted":  # Ctrl-C in a serial run
+                            status = "interrupted"
+                            break
+            except KeyboardInterrupt:
+                status = "interrupted"
+    finally:
+        backend.close()
+    for job in jobs:  # what the interrupted or killed ones left
+        if job.key not in records or records[job.key].get("status") == "running":
+            records[job.key] = run_record(job.run_dir)
+    summary = summarize_group(name, seeds, records)
+    write_summary(group, summary)
+    for k, s in summary["final_evaluation"].items():
+        if k.startswith("ref_") or s["mean"] is None:
+            continue
+        std = "" if s["std"] is None else f" ± {s['std']:.3g}"
+        print(f"  {k}: {s['mean']:.4g}{std} over {s['n']} seed(s)", flush=True)
+    print(f"{summary['finished']} of {len(seeds)} seed(s) finished; summary in "
+          f"{group / 'summary.md'}", flush=True)
+    if status == "interrupted":
+        return 130
+    return 0 if summary["complete"] else 1

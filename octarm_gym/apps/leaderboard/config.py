@@ -16,6 +16,10 @@ The config is plain data (see the YAML file for the commented schema):
 - ``comparisons``: name -> ``{title, task, policies, scenarios}``: extra tables of
   ``leaderboard.md`` picking a few rows side by side (e.g. the thesis's sliding mode vs
   computed-torque PD, nominal and mismatched).
+- ``trained``: learned agents ranked beside the policies (``kind: trained``, each on the
+  tasks whose env fits its training env): a shipped agent's name
+  (:mod:`octarm_gym.agents.zoo`) or a run directory / ``.onnx`` file, relative to the config
+  file. ``octarm leaderboard --no-trained`` leaves them out.
 
 Every unknown key or name raises a ValueError naming the valid ones, before any work starts.
 """
@@ -36,7 +40,7 @@ from octarm_gym.config import check_keys, load_yaml
 DEFAULT_CONFIG = "leaderboard.yaml"  # packaged as octarm_gym.configs (configs/ in the repo)
 
 TOP_KEYS = {"tasks", "scenarios", "policies", "seeds", "episodes", "episode_seconds",
-            "bootstrap", "curve_points", "quick", "comparisons"}
+            "bootstrap", "curve_points", "quick", "comparisons", "trained"}
 TASK_KEYS = {"env_id", "kwargs", "rank_by", "scenarios"}
 POLICY_KEYS = {"overrides"}
 BOOTSTRAP_KEYS = {"confidence", "resamples", "seed", "min_episodes"}
@@ -91,6 +95,7 @@ class LeaderboardConfig:
     curve_points: int = 200
     quick: dict[str, Any] | None = None
     comparisons: tuple[Comparison, ...] = ()
+    trained: tuple[str, ...] = ()  # paths of the learned agents' run directories / .onnx files
     source: str = ""
 
     @property
@@ -175,6 +180,7 @@ class LeaderboardConfig:
                                      "policies": list(c.policies),
                                      "scenarios": list(c.scenarios)}
                             for c in self.comparisons},
+            "trained": list(self.trained),
         }
 
 
@@ -223,9 +229,39 @@ def _mapping(value: Any, where: str, allow_none: bool = True) -> dict[str, Any]:
     return dict(value)
 
 
+def _trained(value: Any, where: str, base_dir: Path | None) -> tuple[str, ...]:
+    """The ``trained`` entries as paths: a shipped agent's name, or a path (relative to
+    ``base_dir``, the config file's folder) that exists."""
+    from octarm_gym.agents.zoo import shipped_names, shipped_run
+
+    if value is None:
+        return ()
+    if not isinstance(value, (list, tuple)):
+        raise ValueError(f"{where} must be a list of shipped agent names or run paths, "
+                         f"got {value!r}")
+    out = []
+    for item in value:
+        if not isinstance(item, str) or not item:
+            raise ValueError(f"{where}: entries must be names or paths, got {item!r}")
+        if item in shipped_names():
+            out.append(str(shipped_run(item)))
+            continue
+        path = Path(item)
+        if not path.is_absolute() and base_dir is not None:
+            path = base_dir / path
+        if not path.exists():
+            raise ValueError(f"{where}: {item!r} is neither a shipped agent "
+                             f"{shipped_names()} nor an existing run directory or .onnx "
+                             f"file ({path})")
+        out.append(str(path))
+    return tuple(dict.fromkeys(out))
+
+
 def parse_config(data: Mapping[str, Any], registry: PolicyRegistry,
-                 source: str = "leaderboard config") -> LeaderboardConfig:
-    """Validate a config mapping (the parsed YAML) against the policy registry."""
+                 source: str = "leaderboard config",
+                 base_dir: Path | None = None) -> LeaderboardConfig:
+    """Validate a config mapping (the parsed YAML) against the policy registry; relative
+    paths of ``trained`` are taken from ``base_dir``."""
     data = _mapping(data, source, allow_none=False)
     check_keys(data, TOP_KEYS, source)
     for key in ("tasks", "scenarios", "policies", "seeds"):
@@ -313,10 +349,11 @@ def parse_config(data: Mapping[str, Any], registry: PolicyRegistry,
             policies=tuple(_names(entry["policies"], registry.names(), "policy",
                                   plural="policies")),
             scenarios=tuple(_names(entry["scenarios"], scenarios, "scenario"))))
+    trained = _trained(data.get("trained"), f"{source}: trained", base_dir)
     cfg = LeaderboardConfig(tasks=tasks, scenarios=scenarios, policies=policies, seeds=seeds,
                             episodes=episodes, episode_seconds=seconds, bootstrap=bootstrap,
                             curve_points=curve_points, quick=quick,
-                            comparisons=tuple(comparisons), source=source)
+                            comparisons=tuple(comparisons), trained=trained, source=source)
     cfg._check_episodes()
     if quick:  # check the profile now, not when --quick is first used
         try:
@@ -333,4 +370,5 @@ def load_config(path: str | Path | None, registry: PolicyRegistry) -> Leaderboar
         data = load_yaml(name)
     except FileNotFoundError as exc:
         raise ValueError(f"leaderboard config not found: {name} ({exc})") from None
-    return parse_config(data, registry, source=str(name))
+    base_dir = Path(path).resolve().parent if path is not None and Path(path).is_file() else None
+    return parse_config(data, registry, source=str(name), base_dir=base_dir)

@@ -32,6 +32,10 @@ max_tip_drift               m        self-motion: max of ``info["tip_drift"]``
 final_shape_error           -        self-motion: ``info["shape_error"]`` at the last step
 rms_e1, rms_e2              m        teleop: RMS over time of ``||info["e1"]||``, ``||e2||``
 min_beta                    -        teleop: minimum of ``info["beta"]``
+rms_tip_error               m        reach: RMS of ``info["tip_error"]``
+final_tip_error             m        reach: ``info["tip_error"]`` at the last step
+min_clearance               m        reach: minimum of ``info["clearance"]`` (inf: no
+                                     obstacles)
 =========================== ======== =====================================================
 
 Aggregation over episodes (:func:`aggregate`, :func:`summarize`): mean, standard deviation
@@ -77,6 +81,9 @@ METRICS: dict[str, MetricInfo] = {
     "rms_e1": MetricInfo("RMS e1 (master tracking)", "m"),
     "rms_e2": MetricInfo("RMS e2 (master-slave)", "m"),
     "min_beta": MetricInfo("minimum beta", "-", higher_is_better=True),
+    "rms_tip_error": MetricInfo("RMS tip error", "m"),
+    "final_tip_error": MetricInfo("final tip error", "m"),
+    "min_clearance": MetricInfo("minimum obstacle clearance", "m", higher_is_better=True),
 }
 
 COMMON_METRICS = ("return", "control_effort", "control_effort_normalized", "chattering",
@@ -86,6 +93,7 @@ TASK_METRICS: dict[str, tuple[str, ...]] = {
                  "rms_curvature_error"),
     "self_motion": ("rms_tip_drift", "max_tip_drift", "final_shape_error"),
     "teleop": ("rms_e1", "rms_e2", "min_beta"),
+    "reach": ("rms_tip_error", "final_tip_error", "min_clearance"),
 }
 # the few metrics the tables show per task (besides return, failure rate and episodes)
 KEY_METRICS: dict[str, tuple[str, ...]] = {
@@ -94,13 +102,21 @@ KEY_METRICS: dict[str, tuple[str, ...]] = {
     "self_motion": ("rms_tip_drift", "final_shape_error", "control_effort_normalized",
                     "chattering"),
     "teleop": ("rms_e1", "rms_e2", "min_beta", "control_effort_normalized", "chattering"),
+    "reach": ("final_tip_error", "rms_tip_error", "min_clearance", "control_effort_normalized"),
 }
 # the per-step signal whose curve the report plots, and whose RMS is the task's main error
 ERROR_SIGNAL_LABEL = {
     "tracking": "RMS configuration error [m, 1/m]",
     "self_motion": "tip drift [m]",
     "teleop": "||e2|| [m]",
+    "reach": "tip error [m]",
 }
+# OctArm/SpatialTracking-v0 (issue 13): the tracking metrics over its 9 components
+# (s, kx, ky per section: lengths every 3rd, the curvature-vector components the rest)
+TASK_METRICS["spatial_tracking"] = TASK_METRICS["tracking"]
+KEY_METRICS["spatial_tracking"] = KEY_METRICS["tracking"]
+ERROR_SIGNAL_LABEL["spatial_tracking"] = ERROR_SIGNAL_LABEL["tracking"]
+_DOFS_PER_SECTION = {"tracking": 2, "spatial_tracking": 3}
 
 
 def _check_task(task: str) -> None:
@@ -140,11 +156,13 @@ def error_signal(task: str, infos: Sequence[Mapping[str, Any]]) -> np.ndarray:
     _check_task(task)
     if not infos:
         return np.zeros(0)
-    if task == "tracking":
+    if task in _DOFS_PER_SECTION:
         e = _stack(infos, "config_error").reshape(len(infos), -1)
         return np.sqrt(np.mean(e**2, axis=1))
     if task == "self_motion":
         return _stack(infos, "tip_drift").reshape(len(infos))
+    if task == "reach":
+        return _stack(infos, "tip_error").reshape(len(infos))
     e2 = _stack(infos, "e2").reshape(len(infos), -1)
     return np.linalg.norm(e2, axis=1)
 
@@ -241,17 +259,24 @@ def episode_metrics(
     else:
         for name in COMMON_METRICS[1:]:
             out[name] = math.nan
-    if task == "tracking":
-        e = _stack(infos, "config_error").reshape(n, -1) if n else np.zeros((0, 6))
+    if task in _DOFS_PER_SECTION:
+        per = _DOFS_PER_SECTION[task]
+        e = _stack(infos, "config_error").reshape(n, -1) if n else np.zeros((0, 3 * per))
         out["rms_config_error"] = _rms(e)
         out["max_config_error"] = _max(np.abs(e))
-        out["rms_length_error"] = _rms(e[:, 0::2])
-        out["rms_curvature_error"] = _rms(e[:, 1::2])
+        is_length = np.arange(e.shape[1]) % per == 0
+        out["rms_length_error"] = _rms(e[:, is_length])
+        out["rms_curvature_error"] = _rms(e[:, ~is_length])
     elif task == "self_motion":
         drift = _stack(infos, "tip_drift").reshape(n) if n else np.zeros(0)
         out["rms_tip_drift"] = _rms(drift)
         out["max_tip_drift"] = _max(drift)
         out["final_shape_error"] = float(infos[-1]["shape_error"]) if n else math.nan
+    elif task == "reach":
+        err = _stack(infos, "tip_error").reshape(n) if n else np.zeros(0)
+        out["rms_tip_error"] = _rms(err)
+        out["final_tip_error"] = float(err[-1]) if n else math.nan
+        out["min_clearance"] = float(np.min(_stack(infos, "clearance"))) if n else math.nan
     else:
         e1 = _stack(infos, "e1").reshape(n, -1) if n else np.zeros((0, 2))
         e2 = _stack(infos, "e2").reshape(n, -1) if n else np.zeros((0, 2))

@@ -40,6 +40,8 @@ class PolicyEntry:
     policy applies to; None = all. ``task_names``: if not None, only these leaderboard tasks
     (e.g. a trained agent: those whose env has its observation layout and control rate).
     ``kind``: "baseline", "floor", "trained", "user", ... (shown in the report's metadata).
+    ``group``: the seed group of a trained run (``octarm train --seeds``): the report adds
+    the spread across the group's seeds (:mod:`~octarm_gym.apps.leaderboard.seed_spread`).
     """
 
     name: str
@@ -48,6 +50,7 @@ class PolicyEntry:
     kind: str = "baseline"
     description: str = ""
     task_names: tuple[str, ...] | None = None
+    group: str | None = None
 
     def applies_to(self, task: str, task_name: str | None = None) -> bool:
         """Whether the policy runs on the family ``task`` (and the leaderboard task

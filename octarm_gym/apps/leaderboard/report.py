@@ -236,7 +236,7 @@ def markdown(plan: Plan, rows: Sequence[dict[str, Any]], meta: dict[str, Any]) -
 
 
 def to_json(rows: Sequence[dict[str, Any]], results: Sequence[EpisodeResult],
-            meta: dict[str, Any]) -> str:
+            meta: dict[str, Any], seed_groups: Sequence[dict[str, Any]] = ()) -> str:
     episodes = [{**r.row(), **({"traceback": r.traceback} if r.traceback else {})}
                 for r in results]
     curves = [{"task": r.task, "scenario": r.scenario, "policy": r.policy,
@@ -244,6 +244,8 @@ def to_json(rows: Sequence[dict[str, Any]], results: Sequence[EpisodeResult],
                **{k: [float(f"{v:.6g}") for v in vals] for k, vals in r.curve.items()}}
               for r in results if r.curve]  # 6 significant digits: plots, not analysis
     doc = {"metadata": meta, "summary": list(rows), "episodes": episodes, "curves": curves}
+    if seed_groups:  # trained runs of seed groups: the spread across seeds (seed_spread)
+        doc["seed_groups"] = list(seed_groups)
     return json.dumps(to_jsonable(doc), indent=1, allow_nan=False) + "\n"
 
 
@@ -450,11 +452,17 @@ def write_outputs(out: str | Path, plan: Plan, rows: Sequence[dict[str, Any]],
                   results: Sequence[EpisodeResult], meta: dict[str, Any],
                   plots: bool = True) -> list[Path]:
     """Write leaderboard.md/.json/.csv and the plots into ``out``; returns the paths."""
+    from octarm_gym.apps.leaderboard.seed_spread import seed_group_markdown, seed_group_rows
+
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out / "leaderboard.json", to_json(rows, results, meta))
+    groups = seed_group_rows(plan, rows)
+    atomic_write_text(out / "leaderboard.json", to_json(rows, results, meta, groups))
     atomic_write_text(out / "leaderboard.csv", to_csv(results))
-    atomic_write_text(out / "leaderboard.md", markdown(plan, rows, meta))
+    md = markdown(plan, rows, meta)
+    if groups:
+        md = md.rstrip("\n") + "\n\n" + seed_group_markdown(groups)
+    atomic_write_text(out / "leaderboard.md", md)
     paths = [out / name for name in OUTPUT_FILES]
     if plots:
         paths += write_plots(out, plan, rows, results)

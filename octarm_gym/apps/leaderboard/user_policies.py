@@ -26,7 +26,8 @@ from typing import Any
 from octarm_gym.apps.leaderboard.policies import PolicyEntry, PolicyRegistry
 
 __all__ = ["trained_entry", "callable_entry", "policy_entry", "fitting_tasks",
-           "resolve_run", "add_entries", "policy_interface", "make_trained", "make_from_callable"]
+           "resolve_run", "add_entries", "expand_runs", "policy_interface", "make_trained",
+           "make_from_callable"]
 
 _CALLABLE = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_][\w.]*$")
 
@@ -142,13 +143,47 @@ def _unique_name(base: str, registry: PolicyRegistry | None, taken: set[str]) ->
 
 def _label(path: Path) -> str:
     """A policy name for a run: its folder's name (the root's for a timestamped run
-    folder, the run's for its ``policy.onnx``), or the ``.onnx`` file's stem."""
+    folder, the run's for its ``policy.onnx``; ``<group>_seed<k>`` for a seed of a seed
+    group), or the ``.onnx`` file's stem."""
+    from octarm_gym.apps.seed_groups import group_of
+
     p = path.resolve()
     if p.suffix == ".onnx":
         if p.stem != "policy":
             return p.stem
         p = p.parent
+    group = group_of(p)
+    if group is not None:
+        return f"{_label(group)}_seed{p.name.removeprefix('seed_')}"
     return p.parent.name if re.match(r"^\d{4}-\d\d-\d\dT", p.name) else p.name
+
+
+def expand_runs(paths: list[str] | None) -> list[tuple[str, str | None]]:
+    """``--runs`` paths, a seed group expanded into its seeds' runs: ``(path, group)``
+    pairs, ``group`` the group's label (None for a lone run). The group's own files
+    (``summary.json``, ...) that a ``<group>/*`` glob passes are left out."""
+    from octarm_gym.apps.run_dirs import resolve_latest
+    from octarm_gym.apps.seed_groups import group_of, group_runs, is_group
+
+    out: list[tuple[str, str | None]] = []
+    seen: set[Path] = set()
+    for path in paths or []:
+        p = Path(path)
+        if p.is_file() and p.suffix != ".onnx" and is_group(p.parent):
+            continue  # summary.json / summary.md / reference.json of a group glob
+        if p.is_dir() and not (p / "config.yml").is_file() and not is_group(p):
+            latest = resolve_latest(p)  # a root whose newest run is a seed group
+            if latest is not None and is_group(latest):
+                p = latest
+        runs = group_runs(p) if is_group(p) else [p]
+        for run in runs:
+            key = run.resolve()
+            if key in seen:
+                continue
+            seen.add(key)
+            group = group_of(run)
+            out.append((str(run), None if group is None else _label(group)))
+    return out
 
 
 def trained_entry(path: str | Path, cfg: Any = None, name: str | None = None,
@@ -191,9 +226,10 @@ def add_entries(registry: PolicyRegistry, runs: list[str] | None, callables: lis
     """Register ``--runs`` and ``--policy`` entries (unique names); their names in order."""
     taken: set[str] = set()
     names = []
-    for path in runs or []:
+    for path, group in expand_runs(runs):
         entry = trained_entry(path, cfg)
-        entry = dataclasses.replace(entry, name=_unique_name(entry.name, registry, taken))
+        entry = dataclasses.replace(entry, name=_unique_name(entry.name, registry, taken),
+                                    group=group)
         registry.register(entry)
         names.append(entry.name)
     for target in callables or []:

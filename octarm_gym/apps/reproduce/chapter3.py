@@ -44,6 +44,7 @@ from octarm_gym.apps.reproduce.common import (
 )
 from octarm_gym.apps.rollout import Rollout, rollout
 from octarm_gym.config import check_exact_keys, check_keys, load_yaml
+from octarm_gym.envs.config import MODELS
 
 log = logging.getLogger(__name__)
 
@@ -67,7 +68,9 @@ LABEL_TEXT = {
     "smc_printed": "sliding mode, printed (3.9) form",
 }
 
-__all__ = ["run", "load_study", "run_case", "make_env", "count_episodes"]
+MODEL_TEXT = {"pcc": "PCC model", "appendix_d": "printed Appendix D model"}  # keys: MODELS
+
+__all__ = ["run", "load_study", "run_case", "make_env", "count_episodes", "MODELS"]
 
 
 # ---------------------------------------------------------------------------- config
@@ -104,7 +107,8 @@ def _scenario_text(cfg: dict[str, Any], sc: dict[str, Any]) -> str:
 
 # ---------------------------------------------------------------------------- running
 def make_env(cfg: dict[str, Any], scenario: dict[str, Any], seconds: float) -> Any:
-    """The tracking env of one scenario (Gymnasium id of the config, 1 kHz control)."""
+    """The tracking env of one scenario (Gymnasium id of the config, 1 kHz control; the env's
+    ``model`` from ``cfg["model"]`` if set by :func:`run`)."""
     import gymnasium as gym  # the ids are registered on `import octarm_gym`
 
     kwargs: dict[str, Any] = {
@@ -112,9 +116,15 @@ def make_env(cfg: dict[str, Any], scenario: dict[str, Any], seconds: float) -> A
         "control_hz": cfg["control_hz"],
         "episode_seconds": float(seconds),
     }
+    if cfg.get("model", "pcc") != "pcc":  # the plant and the controllers' nominal model
+        kwargs["model"] = cfg["model"]
     if scenario["mismatch"]:
         kwargs["plant_scale"] = dict(cfg["mismatch_plant_scale"])
     return gym.make(cfg["env_id"], **kwargs)
+
+
+def _model_text(cfg: dict[str, Any]) -> str:
+    return "" if cfg.get("model", "pcc") == "pcc" else f", {MODEL_TEXT[cfg['model']]}"
 
 
 def _per_dof(values: np.ndarray) -> dict[str, float]:
@@ -168,7 +178,7 @@ def _case_figures(out_dir: Path, cfg: dict[str, Any], scenario_name: str,
     err_name, ctl_name = (f"fig{n.replace('.', '_')}_{label}_{kind}_{scenario_name}.png"
                           for n, kind in zip(nums, ("errors", "control")))
     head = (f"{LABEL_TEXT.get(label, label)}, trajectory {TRAJECTORY_EQ.get(traj, traj)}, "
-            f"{cfg['control_hz']:g} Hz control")
+            f"{cfg['control_hz']:g} Hz control{_model_text(cfg)}")
     cond = _scenario_text(cfg, scenario)
     if ro.terminated:
         cond += (f"; episode TERMINATED at t = {ro.t[-1]:.3f} s "
@@ -196,7 +206,8 @@ def _comparison_figure(out_dir: Path, cfg: dict[str, Any], scenario_name: str,
     path = out_dir / name
     plot_dof_grid(path, next(iter(rollouts.values())).t, series,
                   f"Chapter 3 re-run: |tracking error| of every controller, trajectory "
-                  f"{TRAJECTORY_EQ.get(traj, traj)}, {cfg['control_hz']:g} Hz control\n"
+                  f"{TRAJECTORY_EQ.get(traj, traj)}, {cfg['control_hz']:g} Hz control"
+                  f"{_model_text(cfg)}\n"
                   f"{_scenario_text(cfg, scenario)}", "|e|", units=PLANAR_ERROR_UNITS,
                   yscale="log")
     return name
@@ -229,8 +240,9 @@ def _summary_figure(out_dir: Path, cfg: dict[str, Any], runs: dict[str, dict[str
     for k in range(len(scen), nrows * ncols):
         axes[k // ncols, k % ncols].set_visible(False)
     axes[0, 0].legend(fontsize=7, loc="upper left")
-    fig.suptitle(f"Chapter 3 re-run: RMS configuration errors at {cfg['control_hz']:g} Hz "
-                 "(mismatch = plant masses and stiffnesses +20 %)", fontsize=11)
+    fig.suptitle(f"Chapter 3 re-run: RMS configuration errors at {cfg['control_hz']:g} Hz"
+                 f"{_model_text(cfg)} (mismatch = plant masses and stiffnesses +20 %)",
+                 fontsize=11)
     name = "fig3_summary_rms.png"
     save_figure(fig, out_dir / name)
     return name
@@ -255,7 +267,7 @@ def _compare(runs: dict[str, dict[str, Any]], smc: str, pd: str) -> dict[str, An
 # ---------------------------------------------------------------------------- entry point
 def run(out_dir: Path, quick: bool = False, config: str | Path = CONFIG,
         env_factory: Callable[..., Any] = make_env,
-        progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+        progress: Callable[[str], None] | None = None, model: str = "pcc") -> dict[str, Any]:
     """Run every scenario x controller of the study, write the figures, return the numbers.
 
     Args:
@@ -264,10 +276,16 @@ def run(out_dir: Path, quick: bool = False, config: str | Path = CONFIG,
         config: the study config (path or packaged name).
         env_factory: ``(cfg, scenario, seconds) -> env``; the default makes the Gymnasium env.
         progress: called with ``"<scenario>/<controller>"`` after each episode.
+        model: the plant and nominal model of every run, ``"pcc"`` (default) or
+            ``"appendix_d"`` (the printed Appendix D model; trajectories (3.24), (3.25) keep
+            ``|k| >= 0.8`` 1/m, inside its domain; a run that leaves it terminates, with the
+            reason in the summary).
     """
+    if model not in MODELS:
+        raise ValueError(f"model must be one of {list(MODELS)}, got {model!r}")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    cfg = load_study(config)
+    cfg = {**load_study(config), "model": model}
     runs: dict[str, dict[str, Any]] = {}
     figures: list[str] = []
     for sname, sc in cfg["scenarios"].items():
@@ -296,6 +314,7 @@ def run(out_dir: Path, quick: bool = False, config: str | Path = CONFIG,
                                  for lab in labels if lab != "pd"}
     return {
         "quick": bool(quick),
+        "model": model,
         "control_hz": cfg["control_hz"],
         "mismatch_plant_scale": dict(cfg["mismatch_plant_scale"]),
         "final_window_s": float(cfg["final_window"]),

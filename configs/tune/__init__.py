@@ -1,0 +1,1 @@
+"""Search spaces of ``octarm tune``, one per algorithm (``<algo>.yaml``)."""
