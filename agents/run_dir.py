@@ -206,18 +206,43 @@ class RunDir:
             if src.is_file():
                 atomic_write(self.path / name, lambda tmp, s=src: shutil.copyfile(s, tmp))
 
-    def ship(self, dest: str | Path) -> Path:
-        """Copy what the final policy and its record need (no checkpoints, replay buffer or
-        TensorBoard logs: small files to keep in a repository) into ``dest``."""
+    def ship(self, dest: str | Path, checkpoint: str = "latest") -> Path:
+        """Copy what a policy and its record need (no checkpoints, replay buffer or
+        TensorBoard logs: small files to keep in a repository) into ``dest``.
+
+        ``checkpoint``: ``latest`` (the final model of a finished run), ``best`` (the best
+        periodic evaluation, as rl-zoo3's ``best_model``; also of an interrupted run) or
+        ``step_<N>``; the shipped ``run.json`` records it as ``shipped`` (checkpoint, step).
+        """
         dest = Path(dest)
-        if self.read_info().get("status") != "finished":
-            raise ValueError(f"{self.path}: only a finished run can be shipped")
+        info = self.read_info()
+        if checkpoint == "latest" and info.get("status") != "finished":
+            raise ValueError(f"{self.path}: only a finished run ships its latest model (status "
+                             f"{info.get('status')!r}); ship checkpoint 'best' or 'step_<N>'")
+        policy = self.policy_files(checkpoint)
         dest.mkdir(parents=True, exist_ok=True)
         for name in SHIPPED:
-            src = self.path / name
-            if src.is_file():
+            src = (policy if name in (MODEL, VECNORM) else self.path) / name
+            if src.is_file() and name != "run.json":
                 atomic_write(dest / name, lambda tmp, s=src: shutil.copyfile(s, tmp))
+        step = _STEP.match(policy.name)
+        if checkpoint == "best":
+            step_of = self.best_step()
+        else:
+            step_of = int(step.group(1)) if step else info.get("steps")
+        info["shipped"] = {"checkpoint": checkpoint, "step": step_of}
+        write_json(dest / "run.json", info)
         return dest
+
+    def best_step(self) -> int | None:
+        """The step of the best evaluation (``evaluations.csv``'s row marked ``best``)."""
+        import csv
+
+        if not self.evaluations.is_file():
+            return None
+        with self.evaluations.open() as fh:
+            rows = [r for r in csv.DictReader(fh) if r.get("best") == "1"]
+        return int(float(rows[-1]["step"])) if rows else None
 
     def policy_files(self, checkpoint: str = "latest") -> Path:
         """The folder holding ``model.zip`` (+ ``vecnormalize.pkl``) of ``checkpoint``:

@@ -104,10 +104,12 @@ class ResolvedRateReach(BaselinePolicy):
         k_avoid: [1/s] gain of the body avoidance in the null space (0: off).
         k_rest: [1/s] null-space pull toward the rest shape.
         limit_margin: fraction of the range near a limit where the null space pushes back.
-        kp, kv: computed-torque gains [1/s^2], [1/s] (scalar or per DOF).
-            The defaults (as ``resolved_rate_self_motion``) hold under a +-20 % plant
-            mismatch but not under the 50 ms lag of ``actuation="pneumatic"``, which needs
-            softer gains (``kp=400, kv=40``; these in turn lose the mismatched plant).
+        kp, kv: computed-torque gains [1/s^2], [1/s] (scalar or per DOF) with ideal torques;
+            softer gains (400/40) lose a plant 20 % softer in bending than the model (the
+            curvatures are so light that ``M Kp`` falls below the bending-stiffness error).
+        kp_pneumatic, kv_pneumatic: the gains used when ``env.unwrapped.actuation`` is
+            ``"pneumatic"``: the 50 ms pressure lag turns 1000/65 into a limit cycle of a few
+            cm and 2500/100 into a divergence.
     """
 
     name = "resolved_rate_reach"
@@ -117,8 +119,8 @@ class ResolvedRateReach(BaselinePolicy):
     def __init__(self, env: Any, gain: float = 4.0, max_speed: float = 0.4,
                  max_accel: float = 2.0, tip_feedback: str = "measured",
                  influence: float = 0.08, avoid_speed: float = 0.3, k_avoid: float = 2.0,
-                 k_rest: float = 0.5, limit_margin: float = 0.1, kp: Any = 2500.0,
-                 kv: Any = 100.0) -> None:
+                 k_rest: float = 0.5, limit_margin: float = 0.1, kp: Any = 1000.0,
+                 kv: Any = 65.0, kp_pneumatic: Any = 400.0, kv_pneumatic: Any = 40.0) -> None:
         super().__init__(env)
         n = self.model_dof(" (computed torque)")
         u = getattr(env, "unwrapped", env)
@@ -139,8 +141,14 @@ class ResolvedRateReach(BaselinePolicy):
         self.tip_feedback = tip_feedback
         self.influence, self.avoid_speed = float(influence), float(avoid_speed)
         self.k_avoid, self.k_rest, self.limit_margin = float(k_avoid), float(k_rest), float(limit_margin)
-        self.kp = gain_vector("kp", kp, n, owner=self.name)
-        self.kv = gain_vector("kv", kv, n, owner=self.name)
+        # the actuator type is part of the task's declaration (env.unwrapped.actuation), not
+        # of the simulator's state: a controller knows whether it drives pneumatic muscles
+        self.actuation = getattr(u, "actuation", "torque")
+        pneumatic = self.actuation == "pneumatic"
+        self.kp = gain_vector("kp_pneumatic" if pneumatic else "kp",
+                              kp_pneumatic if pneumatic else kp, n, owner=self.name)
+        self.kv = gain_vector("kv_pneumatic" if pneumatic else "kv",
+                              kv_pneumatic if pneumatic else kv, n, owner=self.name)
         model = self.nominal_model
         self.q_min = np.asarray(u.q_min, dtype=float)
         self.q_max = np.asarray(u.q_max, dtype=float)

@@ -25,7 +25,7 @@ only its own column removed, padded with a zero there (4.16)-(4.18); all three l
 ``N(J)`` and their weighted sum (4.20) is the self-motion, added to the particular solution
 ``J^+ xdot`` of the full Jacobian.
 
-Two levels (``env.unwrapped.level``):
+Three levels (``env.unwrapped.level``):
 
 * ``kinematic`` (spatial 2-section, ``OctArm/SelfMotion-v0`` with ``level="kinematic"``): the
   action is the configuration velocity ``psidot / action_scale``. The env integrates

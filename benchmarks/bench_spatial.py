@@ -29,16 +29,16 @@ def bench_model(label: str, arm, q1: np.ndarray, rng: np.random.Generator) -> di
     """Costs of one model, in microseconds (per call or per state) and milliseconds (10 s)."""
     n = q1.size
     qd1, tau1 = rng.normal(size=n), np.zeros(n)
-    out = {"fd_1": best_time(lambda: arm.forward_dynamics(q1, qd1, tau1), number=2000) * 1e6,
-           "M_1": best_time(lambda: arm.mass_matrix(q1), number=2000) * 1e6,
-           "terms_1": best_time(lambda: arm.terms(q1, qd1), number=2000) * 1e6,
-           "C_1": best_time(lambda: arm.coriolis_matrix(q1, qd1), number=1000) * 1e6}
+    out = {"fd_1": best_time(lambda: arm.forward_dynamics(q1, qd1, tau1), repeat=5, number=2000) * 1e6,
+           "M_1": best_time(lambda: arm.mass_matrix(q1), repeat=5, number=2000) * 1e6,
+           "terms_1": best_time(lambda: arm.terms(q1, qd1), repeat=5, number=2000) * 1e6,
+           "C_1": best_time(lambda: arm.coriolis_matrix(q1, qd1), repeat=5, number=1000) * 1e6}
     for B in (64, 1024):
         Q = q1 + 0.01 * rng.normal(size=(B, n))
         QD, TAU = rng.normal(size=(B, n)), np.zeros((B, n))
         number = max(10, 20000 // B)
         out[f"fd_{B}"] = best_time(lambda Q=Q, QD=QD, TAU=TAU: arm.forward_dynamics(Q, QD, TAU),
-                                   number=number) / B * 1e6
+                                   repeat=5, number=number) / B * 1e6
     q, qd = q1.copy(), np.zeros(n)
     t0 = time.perf_counter()
     arm.step(q, qd, tau1, dt=1e-3, n_steps=10_000)

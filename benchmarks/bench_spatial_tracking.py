@@ -2,7 +2,8 @@
 
 Prints, for ``uname -m`` of this machine: ``SpatialPCC`` (9 DOF) next to ``PlanarPCC`` (6 DOF)
 per call and per state in batches (:func:`bench_spatial.bench_model`), then env steps per
-second of SpatialTracking (torque, pneumatic, mismatch) for 1, 16 and 256 sub-envs against the
+second of SpatialTracking (torque, pneumatic, mismatch) and of SelfMotion's ``dynamic_3d``
+level for 1, 16 and 256 sub-envs against the
 raw ``SpatialPCC.step`` on the same batch (:func:`bench_envs.print_case`), next to
 ConfigTracking, and the ``rgb_array`` frame rate of its 3-D view.
 
@@ -27,6 +28,7 @@ CASES = [
     ("OctArm/SpatialTracking-v0", {}),
     ("OctArm/SpatialTracking-v0", {"actuation": "pneumatic"}),
     ("OctArm/SpatialTracking-v0", {"mismatch": True}),
+    ("OctArm/SelfMotion-v0", {"level": "dynamic_3d"}),
 ]
 
 

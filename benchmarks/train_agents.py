@@ -180,6 +180,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--ship", default=None, metavar="DIR",
                         help="copy each finished run's small files (final model, normalization, "
                              "config, curves; no checkpoints) to DIR/<name>/")
+    parser.add_argument("--ship-checkpoint", default="latest", metavar="CKPT",
+                        help="the model to ship: latest (final), best (best evaluation) or "
+                             "step_<N>")
     args = parser.parse_args(argv)
     names = args.names or agent_config_names()
     unknown = sorted(set(names) - set(agent_config_names()))
@@ -195,7 +198,8 @@ def main(argv: list[str] | None = None) -> int:
         for name in names:
             run = RunDir(runs / name)
             if run.is_run() and run.read_info().get("status") == "finished":
-                print(f"{name}: shipped to {run.ship(Path(args.ship) / name)}")
+                dest = run.ship(Path(args.ship) / name, checkpoint=args.ship_checkpoint)
+                print(f"{name}: shipped ({args.ship_checkpoint}) to {dest}")
     text = "\n".join(lines) + "\n"
     print(text)
     atomic_write_text(runs / "train_agents.md", text)

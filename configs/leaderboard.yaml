@@ -55,6 +55,11 @@ tasks:
     env_id: OctArm/SpatialTracking-v0
     kwargs: {trajectory: whirl}
     rank_by: rms_config_error
+  self_motion_dynamic_3d:        # the spatial 3-section arm, 9 generalized forces, tip held in 3-D
+    env_id: OctArm/SelfMotion-v0
+    kwargs: {level: dynamic_3d}
+    rank_by: return
+    scenarios: [nominal, mismatch, noise]  # pneumatic runs too, left out to keep the board short
 
 # name -> env kwargs merged over the task's kwargs
 scenarios:

@@ -1,6 +1,6 @@
 """``OctArm/SelfMotion-v0``: reshape the arm while its tip stays put, thesis Chapter 4.
 
-Two levels:
+Three levels:
 
 * ``level="kinematic"``: the spatial 2-section arm of Chapter 4,
   ``q = [s1, k1, phi1, s2, k2, phi2]`` (thesis (3.2)); the action is a configuration
@@ -54,7 +54,7 @@ PLANAR_MODES = ("cc", "cl")
 
 
 class SelfMotionCore(TaskCore):
-    """Batched logic of the self-motion task (both levels)."""
+    """Batched logic of the self-motion task (all levels)."""
 
     task = "self_motion"
     env_id = "OctArm/SelfMotion-v0"

@@ -127,3 +127,23 @@ def test_a_shipped_run_loads_and_acts_as_the_run(run, tmp_path):
     original, copy = load_run_policy(run_dir, env), load_run_policy(shipped, env)
     obs = _observations(env, original, 50)
     assert np.array_equal(original.predict(obs)[0], copy.predict(obs)[0])
+
+
+def test_a_chosen_checkpoint_ships_as_the_policy_and_is_recorded(run, tmp_path):
+    import json
+
+    from octarm_gym.agents.run_dir import RunDir
+
+    run_dir, cfg = run
+    rd = RunDir(run_dir)
+    step, folder = rd.checkpoint_dirs()[0]
+    shipped = rd.ship(tmp_path / "shipped", checkpoint=folder.name)
+    assert json.loads((shipped / "run.json").read_text())["shipped"] == {
+        "checkpoint": folder.name, "step": step}
+    env = gym.make(cfg.env_id, **cfg.env_kwargs)
+    at_step = load_run_policy(run_dir, env, checkpoint=folder.name)
+    obs = _observations(env, at_step, 50)
+    assert np.array_equal(at_step.predict(obs)[0],
+                          load_run_policy(shipped, env).predict(obs)[0])
+    with pytest.raises(ValueError, match="no best"):  # trained without evaluations
+        rd.ship(tmp_path / "best", checkpoint="best")

@@ -348,4 +348,4 @@ def test_boundary_layer_variant_extends_sliding_mode():
     assert {k: v for k, v in variant.items() if k != "boundary_layer"} == {
         k: v for k, v in base.items() if k != "boundary_layer"}
     assert "sliding_mode_boundary_layer" in BASELINES
-    assert baseline_tasks("sliding_mode_boundary_layer") == ("tracking",)
+    assert baseline_tasks("sliding_mode_boundary_layer") == ("tracking", "spatial_tracking")

@@ -28,18 +28,20 @@ def run(env, seed, options=None, **overrides):
             return terminated, info["termination_reason"], errors[-1], min(clear), errors
 
 
-@pytest.mark.parametrize(("kwargs", "overrides"), [
-    ({"n_obstacles": 2}, {}), ({"mismatch": True}, {}), ({"noise_snr_db": 40.0}, {}),
-    ({"actuation": "pneumatic"}, {"kp": 400.0, "kv": 40.0}),  # softer gains for the lag
-    ({"n_obstacles": 2, "spatial": True}, {}),
-    ({"spatial": True, "mismatch": True, "noise_snr_db": 40.0}, {}),
-], ids=["obstacles", "mismatch", "noise", "pneumatic", "3d", "3d-mismatch-noise"])
-def test_reaches_the_targets_without_failures(kwargs, overrides):
+@pytest.mark.parametrize(("kwargs", "tol"), [
+    ({"n_obstacles": 2}, 0.005), ({"mismatch": True}, 0.005), ({"noise_snr_db": 40.0}, 0.01),
+    # the 50 ms pressure lag slows the approach (the baseline switches to softer gains)
+    ({"actuation": "pneumatic"}, 0.02), ({"actuation": "pneumatic", "mismatch": True}, 0.04),
+    ({"n_obstacles": 2, "spatial": True}, 0.005),
+    ({"spatial": True, "mismatch": True, "noise_snr_db": 40.0}, 0.02),
+], ids=["obstacles", "mismatch", "noise", "pneumatic", "pneumatic-mismatch", "3d",
+        "3d-mismatch-noise"])
+def test_reaches_the_targets_without_failures(kwargs, tol):
     env = gym.make(ID, episode_seconds=2.0, **kwargs)
     for seed in range(3):
-        terminated, reason, final, clearance, errors = run(env, seed, **overrides)
+        terminated, reason, final, clearance, errors = run(env, seed)
         assert not terminated, reason
-        assert errors[0] > 0.1 and final < 0.02, (seed, errors[0], final)
+        assert errors[0] > 0.1 and final < tol, (seed, errors[0], final)
         assert clearance > 0
 
 

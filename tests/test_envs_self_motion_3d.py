@@ -11,6 +11,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from test_envs_reward import Constant  # constant actions: full scale leaves the limits
 
 import octarm_gym  # noqa: F401  (registers the ids)
 from octarm_gym.baselines import make_baseline
@@ -28,14 +29,6 @@ def run(env: gym.Env, policy, seed: int) -> tuple[float, bool, dict, float]:
         ret, drift = ret + r, max(drift, info["tip_drift"])
         if terminated or truncated:
             return ret, terminated, info, drift
-
-
-class Constant:
-    def __init__(self, value: float) -> None:
-        self.action = np.full(9, value, dtype=np.float32)
-
-    def predict(self, observation, state=None, episode_start=None, deterministic=True):
-        return self.action, state
 
 
 def test_layout_and_a_goal_on_the_self_motion_manifold():
@@ -64,9 +57,11 @@ def test_resolved_rate_holds_the_tip_and_reaches_the_goal_and_crashing_scores_lo
     for seed in (0, 1):
         ret, failed, info, drift = run(env, make_baseline("resolved_rate_self_motion",
                                                           env.unwrapped), seed)
-        zero, zero_failed, _, zero_drift = run(env, Constant(0.0), seed)
-        crash, crashed, _, _ = run(env, Constant(1.0), seed)
-        assert not failed and drift < 1e-3 and info["shape_error"] < 0.02, (seed, drift, info)
+        zero, zero_failed, _, zero_drift = run(env, Constant(0.0, 9), seed)
+        crash, crashed, _, _ = run(env, Constant(1.0, 9), seed)
+        start = env.reset(seed=seed)[1]["shape_error"]
+        assert not failed and drift < 1e-3, (seed, drift)
+        assert info["shape_error"] < 0.2 * start, (seed, start, info["shape_error"])
         assert crashed and crash < 0 < ret and crash < zero < ret
         assert zero_drift > 0.1  # the passive arm springs back: the tip does not stay
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from test_envs_reward import Constant  # constant actions: full scale leaves the limits
 
 import octarm_gym  # noqa: F401  (registers the ids)
 from octarm_gym.baselines import make_baseline
@@ -32,14 +33,6 @@ def run(env: gym.Env, policy, seed: int) -> tuple[float, bool, np.ndarray, int]:
         assert env.observation_space.contains(obs)
         if terminated or truncated:
             return ret, terminated, np.asarray(errors), len(errors)
-
-
-class Constant:
-    def __init__(self, value: float) -> None:
-        self.action = np.full(9, value, dtype=np.float32)
-
-    def predict(self, observation, state=None, episode_start=None, deterministic=True):
-        return self.action, state
 
 
 def test_layout_attributes_and_info():
@@ -191,8 +184,8 @@ def test_spatial_allocation_is_exact_when_feasible_and_optimal_in_the_box():
 def test_crashing_scores_below_zero_and_the_surviving_baselines():
     env = gym.make(ID, episode_seconds=2.0)
     for seed in (0, 1):
-        crash, crashed, _, _ = run(env, Constant(1.0), seed)
-        zero, zero_failed, _, _ = run(env, Constant(0.0), seed)
+        crash, crashed, _, _ = run(env, Constant(1.0, 9), seed)
+        zero, zero_failed, _, _ = run(env, Constant(0.0, 9), seed)
         assert crashed and not zero_failed and crash < 0 < zero
         for name in BASELINES:
             ret, failed, _, _ = run(env, make_baseline(name, env.unwrapped), seed)

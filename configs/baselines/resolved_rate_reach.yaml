@@ -10,5 +10,7 @@ avoid_speed: 0.3           # m/s    repulsive tip speed at an obstacle's surface
 k_avoid: 2.0               # 1/s    null-space body avoidance (0: off)
 k_rest: 0.5                # 1/s    null-space pull toward the rest shape (low holding forces)
 limit_margin: 0.1          # fraction of the range near a limit where the null space pushes back
-kp: 2500.0                 # 1/s^2  computed-torque gains (as resolved_rate_self_motion): they hold
-kv: 100.0                  # 1/s    under +-20 % mismatch; the 50 ms pneumatic lag needs kp 400, kv 40
+kp: 1000.0                 # 1/s^2  computed-torque gains (ideal torques): 400/40 lose a plant 20 %
+kv: 65.0                   # 1/s    softer in bending than the model (M Kp below the stiffness error)
+kp_pneumatic: 400.0        # 1/s^2  the gains with actuation="pneumatic" (env.unwrapped.actuation):
+kv_pneumatic: 40.0         # 1/s    the 50 ms pressure lag turns 1000/65 into a ~3 cm limit cycle
