@@ -6,7 +6,7 @@
 #       --algo ppo --conf-file configs/agents/ppo_residual_tracking.yml
 OctArm/ConfigTracking-v0:
   n_envs: 16
-  n_timesteps: !!float 1e6
+  n_timesteps: !!float 5e6         # the shipped agent (agents/zoo): ~15 min at 5,500 steps/s
   policy: MlpPolicy
   normalize: true
   n_steps: 256                    # x 16 envs = 4096 steps per update
