@@ -222,15 +222,17 @@ class RunDir:
         policy = self.policy_files(checkpoint)
         dest.mkdir(parents=True, exist_ok=True)
         for name in SHIPPED:
+            if name == "run.json":
+                continue  # written below, with what was shipped
             src = (policy if name in (MODEL, VECNORM) else self.path) / name
-            if src.is_file() and name != "run.json":
+            if src.is_file():
                 atomic_write(dest / name, lambda tmp, s=src: shutil.copyfile(s, tmp))
-        step = _STEP.match(policy.name)
         if checkpoint == "best":
-            step_of = self.best_step()
+            step = self.best_step()
         else:
-            step_of = int(step.group(1)) if step else info.get("steps")
-        info["shipped"] = {"checkpoint": checkpoint, "step": step_of}
+            match = _STEP.match(policy.name)
+            step = int(match.group(1)) if match else info.get("steps")
+        info["shipped"] = {"checkpoint": checkpoint, "step": step}
         write_json(dest / "run.json", info)
         return dest
 

@@ -19,6 +19,7 @@ import argparse
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 import time
@@ -184,6 +185,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="the model to ship: latest (final), best (best evaluation) or "
                              "step_<N>")
     args = parser.parse_args(argv)
+    if not re.fullmatch(r"latest|best|step_\d+", args.ship_checkpoint):
+        parser.error(f"--ship-checkpoint: expected latest, best or step_<N>, got "
+                     f"{args.ship_checkpoint!r}")
     names = args.names or agent_config_names()
     unknown = sorted(set(names) - set(agent_config_names()))
     if unknown:

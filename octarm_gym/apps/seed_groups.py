@@ -132,8 +132,11 @@ def summarize_group(config: str, seeds: Sequence[int],
             "final_evaluation": finals}
 
 
-def _fmt(x: Any) -> str:
-    return "-" if x is None else f"{x:.4g}"
+def format_number(x: Any) -> str:
+    """A number for a table: 4 significant digits, ``-`` for None or a non-finite value."""
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "-"
+    return f"{x:.4g}"
 
 
 def markdown(summary: Mapping[str, Any]) -> str:
@@ -146,13 +149,13 @@ def markdown(summary: Mapping[str, Any]) -> str:
         ev = r.get("final_evaluation") or {}
         status = r.get("status", "?") + (f" ({r['error']})" if r.get("error") else "")
         lines.append(f"|{r['seed']}|{status}|{r.get('steps', '-')}|"
-                     f"{_fmt(r.get('wall_seconds'))}|"
-                     + "|".join(_fmt(ev.get(k)) for k in summary["final_evaluation"]) + "|")
+                     f"{format_number(r.get('wall_seconds'))}|"
+                     + "|".join(format_number(ev.get(k)) for k in summary["final_evaluation"]) + "|")
     lines += ["", "Final evaluation across the finished seeds (sample std, ddof 1):", "",
               "|metric|mean|std|min|max|n|", "|---|---|---|---|---|---|"]
     for k, s in summary["final_evaluation"].items():
-        lines.append(f"|{k}|{_fmt(s['mean'])}|{_fmt(s['std'])}|{_fmt(s['min'])}|"
-                     f"{_fmt(s['max'])}|{s['n']}|")
+        lines.append(f"|{k}|{format_number(s['mean'])}|{format_number(s['std'])}|{format_number(s['min'])}|"
+                     f"{format_number(s['max'])}|{s['n']}|")
     return "\n".join(lines) + "\n"
 
 

@@ -32,6 +32,7 @@ from octarm_gym.apps.leaderboard.metrics import (
     summarize,
 )
 from octarm_gym.apps.leaderboard.runner import EpisodeResult, Plan
+from octarm_gym.apps.seed_groups import format_number
 from octarm_gym.files import atomic_write_bytes, atomic_write_text, to_jsonable
 
 OUTPUT_FILES = ("leaderboard.md", "leaderboard.json", "leaderboard.csv")
@@ -152,18 +153,12 @@ def ranking_text(rank_by: str, quote: str = "") -> str:
             f"({better} is better)")
 
 
-def _fmt(x: Any) -> str:
-    if x is None or (isinstance(x, float) and not math.isfinite(x)):
-        return "-"
-    return f"{x:.4g}"
-
-
 def _fmt_agg(agg: dict[str, Any] | None, ci: bool = True) -> str:
     if not agg or agg.get("mean") is None:
         return "-"
-    text = _fmt(agg["mean"])
+    text = format_number(agg["mean"])
     if ci and agg.get("ci_low") is not None:
-        text += f" [{_fmt(agg['ci_low'])}, {_fmt(agg['ci_high'])}]"
+        text += f" [{format_number(agg['ci_low'])}, {format_number(agg['ci_high'])}]"
     return text
 
 
@@ -175,9 +170,10 @@ def table_columns(family: str) -> list[str]:
 def table_cells(row: dict[str, Any]) -> list[str]:
     m = row["metrics"]
     ret = m["return"]
-    return [row["policy"], row["task"], row["scenario"], _fmt(ret["mean"]), _fmt(ret["std"]),
+    return [row["policy"], row["task"], row["scenario"], format_number(ret["mean"]),
+            format_number(ret["std"]),
             *(_fmt_agg(m.get(k)) for k in KEY_METRICS[row["family"]]),
-            _fmt(m["failure_rate"]["mean"]), str(row["episodes"])]
+            format_number(m["failure_rate"]["mean"]), str(row["episodes"])]
 
 
 # ---------------------------------------------------------------- outputs

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from octarm_gym.apps.leaderboard.metrics import KEY_METRICS, METRICS
-from octarm_gym.apps.seed_groups import spread
+from octarm_gym.apps.seed_groups import format_number, spread
 
 __all__ = ["seed_group_rows", "seed_group_markdown", "print_seed_groups"]
 
@@ -65,18 +65,14 @@ def seed_group_rows(plan: Any, rows: Sequence[dict[str, Any]]) -> list[dict[str,
     return out
 
 
-def _fmt(x: Any) -> str:
-    return "-" if x is None else f"{x:.4g}"
-
-
 def _cell(metrics: dict[str, Any], name: str) -> str:
     """``mean ± std across seeds [mean std across episodes]``."""
     a = metrics.get(name) or {}
-    text = _fmt(a.get("mean"))
+    text = format_number(a.get("mean"))
     if a.get("std_across_seeds") is not None:
-        text += f" ± {_fmt(a['std_across_seeds'])}"
+        text += f" ± {format_number(a['std_across_seeds'])}"
     if a.get("std_across_episodes") is not None:
-        text += f" [{_fmt(a['std_across_episodes'])}]"
+        text += f" [{format_number(a['std_across_episodes'])}]"
     return text
 
 
