@@ -147,3 +147,19 @@ def test_a_chosen_checkpoint_ships_as_the_policy_and_is_recorded(run, tmp_path):
                           load_run_policy(shipped, env).predict(obs)[0])
     with pytest.raises(ValueError, match="no best"):  # trained without evaluations
         rd.ship(tmp_path / "best", checkpoint="best")
+
+
+def test_best_step_is_the_step_of_the_last_evaluation_marked_best(tmp_path):
+    """Read back from ``evaluations.csv`` as training writes it (``_EvalLog``)."""
+    from octarm_gym.agents.callbacks import Evaluation
+    from octarm_gym.agents.run_dir import RunDir
+    from octarm_gym.agents.train import _EvalLog
+
+    run = RunDir(tmp_path / "run")
+    run.path.mkdir()
+    assert run.best_step() is None  # no evaluations yet
+    log = _EvalLog(run, None, save_best=lambda: None)
+    for step, rank, best in ((100, 0.5, True), (200, 0.7, False), (300, 0.4, True),
+                             (400, 0.6, False)):
+        log(step, Evaluation({"return": -rank}, (rank,), ""), best)
+    assert run.best_step() == 300
