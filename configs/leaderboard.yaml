@@ -1,4 +1,4 @@
-# The leaderboard of `octarm leaderboard` (octarm_gym/apps/leaderboard/config.py validates it).
+# The leaderboard of `octarm leaderboard` (apps/leaderboard/config.py validates it).
 # Every (task, scenario, policy) cell runs the same episodes: episode i resets its env with
 # seed seeds[i], so the initial state, the trajectory's randomization, the sampled plant
 # mismatch and the sensor noise are the same for every policy.
@@ -15,7 +15,7 @@ bootstrap:                       # confidence interval of the mean over episodes
 curve_points: 200                # samples of each episode's error curve kept for the plots
 
 # name -> gymnasium.make(env_id, **kwargs); rank_by: the metric each table sorts by (after
-# the failure rate; definitions in octarm_gym/apps/leaderboard/metrics.py); scenarios: the ones
+# the failure rate; definitions in apps/leaderboard/metrics.py); scenarios: the ones
 # that apply to the task (default: all)
 tasks:
   tracking_sines:
@@ -71,7 +71,7 @@ scenarios:
   pneumatic:                     # actuator lag and saturation
     actuation: pneumatic
 
-# names of the policy registry (the baselines: octarm_gym/baselines/registry.py); a policy
+# names of the policy registry (the baselines: baselines/registry.py); a policy
 # runs only on the tasks it applies to. overrides: keyword arguments of its factory.
 policies:
   computed_torque_pd: {overrides: {}}

@@ -12,17 +12,25 @@ import subprocess
 import sys
 from pathlib import Path
 
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib  # type: ignore[no-redef]
+
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-# import prefix -> source folder (pyproject's package-dir)
-FOLDERS = {
-    "octarm_gym.envs": ROOT / "envs",
-    "octarm_gym.baselines": ROOT / "baselines",
-    "octarm_gym.agents": ROOT / "agents",
-    "octarm_gym.hardware": ROOT / "hardware",
-    "octarm_gym": ROOT / "octarm_gym",
-}
+
+
+def _package_dirs() -> dict[str, Path]:
+    """Import prefix -> source folder, read from pyproject's package-dir (longest prefix first)."""
+    with open(ROOT / "pyproject.toml", "rb") as fh:
+        mapping = tomllib.load(fh)["tool"]["setuptools"]["package-dir"]
+    return {k: ROOT / v for k, v in sorted(mapping.items(), key=lambda kv: -len(kv[0]))
+            if k != "octarm_gym.configs"}
+
+
+FOLDERS = _package_dirs()
 # layer -> its rank; a module may import its own rank or lower
 LAYERS = {
     "util": 0, "model": 1, "envs": 2, "baselines": 3, "agents": 4, "hardware": 4, "apps": 5,
