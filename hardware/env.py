@@ -173,11 +173,21 @@ class OctArmEnv(gym.Env):
         if self.runlog is not None:
             self.runlog.event(t - self._t0, kind, detail)
 
-    def _open(self) -> None:
+    def connect(self) -> Transport:
+        """Open the transport (a ConnectionError if the target refuses); idempotent."""
         if self.transport is None:
-            arg = self._transport_arg
-            self.transport = arg if isinstance(arg, Transport) else open_transport(
-                arg, self.cal, self.cal.run.connect_timeout_s)
+            self.transport = open_transport(self._transport_arg, self.cal,
+                                            self.cal.run.connect_timeout_s)
+        return self.transport
+
+    def log_to(self, path: str | Path) -> None:
+        """Write the run log to ``path`` (before the first :meth:`reset`)."""
+        if self.runlog is not None:
+            raise RuntimeError("the run log is already open")
+        self._log_path = Path(path)
+
+    def _open(self) -> None:
+        self.connect()
         if self._log_path is not None and self.runlog is None:
             header = {"task": self.env_id, "target": self.transport.uri,
                       "calibration": self.cal.name, "control_hz": self.control_hz,

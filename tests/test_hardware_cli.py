@@ -4,6 +4,7 @@ work, and an end-to-end deploy on the lockstep emulator over loopback."""
 from __future__ import annotations
 
 import json
+import socket
 
 import pytest
 from hardware_helpers import SMC, TASK, thesis_start
@@ -35,6 +36,28 @@ def test_deploy_user_errors_are_one_line(args, needle, capsys, tmp_path):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("octarm: error:") and needle in err[0]
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--target", "tcp://127.0.0.1:{port}"], "cannot connect to tcp://127.0.0.1:"),
+    (["--set", "boundary_layer_factor=abc"], "expects a number"),
+    (["--set", "boundary_layer_factor=-1"], "boundary_layer_factor must be > 0"),
+])
+def test_failed_deploys_are_one_line_and_leave_no_run_folder(args, needle, capsys, tmp_path):
+    out = tmp_path / "out"
+    argv = DEPLOY + [a.format(port=_free_port()) for a in args] + ["--out", str(out)]
+    if "--target" in args:  # the last --target wins
+        argv = argv[:argv.index("--target")] + argv[argv.index("--target") + 2:]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("octarm: error:") and needle in err[0], err
+    assert not out.exists() or not any(out.iterdir())
 
 
 @pytest.mark.parametrize("argv,needle", [

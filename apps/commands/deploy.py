@@ -83,6 +83,35 @@ def _positive(option: str, value: float | None) -> None:
         raise UsageError(f"{option} must be a finite number > 0, got {value}")
 
 
+def _make_policy(entry: Any, env: Any, overrides: dict[str, Any]) -> Any:
+    """The policy on ``env``; any reason it cannot be made with ``--set`` is the user's."""
+    if entry.kind in ("baseline", "floor"):
+        _check_types(entry.name, overrides)
+    try:
+        return entry.make(env, **overrides)
+    except Exception as exc:  # a wrong type in an override surfaces as any exception
+        text = str(exc) if isinstance(exc, ValueError) else f"{type(exc).__name__}: {exc}"
+        where = f" with --set {overrides}" if overrides else ""
+        raise UsageError(f"policy {entry.name!r}{where}: {text}") from None
+
+
+def _check_types(name: str, overrides: dict[str, Any]) -> None:
+    """A number where the baseline's default is a number (and so on): a one-line error."""
+    from numbers import Real
+
+    from octarm_gym.baselines.registry import baseline_config
+
+    defaults = baseline_config(name)
+    for key, value in overrides.items():
+        default = defaults.get(key)
+        if isinstance(default, bool) or default is None:
+            continue
+        if isinstance(default, Real) and not (isinstance(value, Real)
+                                              and not isinstance(value, bool)):
+            raise UsageError(f"--set {key}={value!r}: {name} expects a number "
+                             f"(default {default!r})")
+
+
 def _policy_rate(entry: Any, spec: str) -> int | None:
     """The control rate a trained policy was trained at (None for other kinds)."""
     if entry.kind != "trained":
@@ -144,15 +173,16 @@ def run(args: argparse.Namespace) -> int:
         kwargs: dict[str, Any] = {}
         if args.trajectory is not None:
             kwargs["trajectory"] = args.trajectory
-        out_dir = Path(reserve_run_dir(args.out))
         env = OctArmEnv(task=args.task, transport=args.target, calibration=cal,
                         control_hz=rate, episode_seconds=args.duration,
-                        clock="virtual" if args.lockstep else "real",
-                        log=out_dir / "run.jsonl", arm=args.arm,
+                        clock="virtual" if args.lockstep else "real", arm=args.arm,
                         log_header={"policy": args.policy, "policy_kind": entry.kind,
                                     "overrides": overrides, "dry_run": args.dry_run},
                         **kwargs)
-        policy = entry.make(env, **overrides)
+        policy = _make_policy(entry, env, overrides)
+        env.connect()  # a refused connection is the user's target, before any folder exists
+        out_dir = Path(reserve_run_dir(args.out))
+        env.log_to(out_dir / "run.jsonl")
     log.info("deploying %s on %s (%s) at %d Hz, run folder %s", args.policy, args.target,
              args.task, env.control_hz, out_dir)
     if args.realtime:
