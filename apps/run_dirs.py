@@ -1,8 +1,10 @@
 """Output folders of the commands that write results (``leaderboard``, ``reproduce``).
 
 One rule: ``--out ROOT`` is a root folder; every run writes into a new timestamped folder
-``ROOT/2026-12-14T101500/`` of it, and ``ROOT/latest`` points at the newest finished run (a
-relative symlink, or a text file holding the folder's name where symlinks cannot be made).
+``ROOT/2026-12-14T101500/`` of it, and ``ROOT/latest`` points at the newest complete run (a
+relative symlink, or a text file holding the folder's name where symlinks cannot be made); the
+commands call :func:`update_latest` only when a run completes, so a run stopped by Ctrl-C
+keeps its folder of partial results and ``latest`` its last complete run.
 Two runs started in the same second get ``...T101500`` and ``...T101500-1`` (the folder is
 reserved with an atomic ``mkdir``), so nothing is ever overwritten. ``--force`` instead
 writes into ``--out`` itself, e.g. ``--force --out results/latest`` re-runs into the newest

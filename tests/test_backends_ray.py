@@ -67,7 +67,7 @@ def test_the_leaderboard_gives_the_same_numbers_on_ray_as_on_the_process_pool(lo
     assert json.dumps(e_r) == json.dumps(e_p)
     assert json.dumps(s_r) == json.dumps(s_p)
     assert json.dumps(c_r) == json.dumps(c_p)
-    assert any(e["failed"] for e in e_r)  # the flaky policy's failures are the same too
+    assert any(e["status"] == "error" for e in e_r)  # the flaky policy's errors are the same too
 
 
 def test_a_raising_job_and_a_killed_worker_fail_their_episodes_and_the_run_goes_on(local_ray):
@@ -84,11 +84,10 @@ def test_a_raising_job_and_a_killed_worker_fail_their_episodes_and_the_run_goes_
     assert not out.interrupted and len(out.results) == len(plan.specs) == 12
     by = {(r.policy, r.seed): r for r in out.results}
     aborted, killed = by[("abort", 1)], by[("suicide", 1)]
-    assert aborted.failed and "JobAbort: aborted the job of seed 1" in \
-        aborted.metrics["failure_reason"]
-    assert killed.failed and "Ray worker died" in killed.metrics["failure_reason"]
+    assert aborted.errored and "JobAbort: aborted the job of seed 1" in aborted.metrics["error"]
+    assert killed.errored and "Ray worker died" in killed.metrics["error"]
     others = [r for k, r in by.items() if k not in (("abort", 1), ("suicide", 1))]
-    assert len(others) == 10 and not any(r.failed for r in others)
+    assert len(others) == 10 and not any(r.failed or r.errored for r in others)
     # the episodes after the dead worker ran on fresh workers: the same numbers as in-process
     again = run_episodes([s for s in plan.specs if s.policy == "suicide" and s.seed != 1],
                          workers=1, progress=False)

@@ -110,8 +110,8 @@ def test_raising_policy_fails_its_episode_only_and_results_match_for_1_and_2_wor
     # the flaky policy raises at step 3 of the seed-1 episodes: those fail, with the text
     for scenario in ("nominal", "noise"):
         bad = by[(scenario, "flaky", 1)]
-        assert bad.failed and bad.metrics["steps"] == 2
-        assert bad.metrics["failure_reason"] == "error: RuntimeError: flaky policy broke at step 3"
+        assert bad.errored and not bad.failed and bad.metrics["steps"] == 2
+        assert bad.metrics["error"] == "RuntimeError: flaky policy broke at step 3"
         assert "RuntimeError" in bad.traceback
         for seed in (0, 2):
             assert not by[(scenario, "flaky", seed)].failed

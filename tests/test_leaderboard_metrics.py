@@ -118,10 +118,10 @@ def test_failure_from_termination_reason_or_exception():
     ok = tracking_infos(5, 0.1)
     assert not episode_metrics("tracking", ok, np.zeros(5), np.zeros((5, 6)), DT,
                                terminated=True)["failed"]
-    # an exception before the first step: failed, metrics NaN, no crash
+    # an exception before the first step: status error (not an arm failure), metrics NaN
     m = episode_metrics("teleop", [], [], np.zeros((0, 6)), DT, error="RuntimeError: boom")
-    assert m["failed"] and m["failure_reason"] == "error: RuntimeError: boom"
-    assert failure_kind(m["failure_reason"]) == "error"
+    assert m["status"] == "error" and m["error"] == "RuntimeError: boom"
+    assert not m["failed"] and m["failure_reason"] is None
     assert m["steps"] == 0 and math.isnan(m["rms_e2"]) and math.isnan(m["chattering"])
 
 

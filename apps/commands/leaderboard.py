@@ -2,7 +2,10 @@
 leaderboard config, rank them, and write ``leaderboard.{md,json,csv}`` and plots.
 
 Every run writes into a new timestamped folder under ``--out`` (``results/2026-12-14T101500/``),
-and ``results/latest`` points at the newest; ``--force --out DIR`` writes into ``DIR`` itself
+and ``results/latest`` points at the newest complete one (a run stopped by Ctrl-C writes its
+finished episodes, marked PARTIAL, and leaves ``latest`` alone); a policy that raises gives
+rows of status ``error``, reported on the console and never ranked as an arm failure.
+``--force --out DIR`` writes into ``DIR`` itself
 (e.g. ``results/latest``), replacing its files (:mod:`octarm_gym.apps.run_dirs`). Every
 config, env, policy and path is checked before the first episode; a bad one is a
 :class:`~octarm_gym.apps.errors.UsageError` (one line, exit code 2).
@@ -68,19 +71,23 @@ def _remove_old_plots(out: Path) -> None:
 def run(args: argparse.Namespace, registry: Any = None, console: Any = None) -> int:
     """Run the leaderboard; ``registry`` (default: the baselines) and ``console`` for tests."""
     from rich.console import Console
+    from rich.markup import escape
 
     from octarm_gym.apps.backends import backend_from_args
     from octarm_gym.apps.leaderboard.config import load_config
     from octarm_gym.apps.leaderboard.policies import default_registry
     from octarm_gym.apps.leaderboard.report import (
         collect_metadata,
+        error_lines,
+        nonfinite_lines,
+        partial_note,
         print_tables,
         summarize_results,
         write_outputs,
     )
     from octarm_gym.apps.leaderboard.runner import build_plan, default_workers, run_episodes
     from octarm_gym.apps.leaderboard.user_policies import add_entries
-    from octarm_gym.apps.run_dirs import reserve_run_dir, update_latest
+    from octarm_gym.apps.run_dirs import LATEST, reserve_run_dir, resolve_latest, update_latest
 
     if console is None:
         console = Console()
@@ -134,23 +141,33 @@ def run(args: argparse.Namespace, registry: Any = None, console: Any = None) -> 
         slots = backend.slots
     finally:
         backend.close()
-    if outcome.interrupted:
-        console.print(f"[yellow]interrupted: writing the {len(outcome.results)} finished "
-                      f"of {len(plan.specs)} episodes[/yellow]")
     rows = summarize_results(plan, outcome.results)
     meta = collect_metadata(plan, None, slots, wall, outcome.interrupted,
                             len(outcome.results))
     meta["backend"] = backend.name
+    partial = partial_note(meta)
+    if partial:
+        console.print(f"[bold yellow]{partial}[/bold yellow]", highlight=False)
     if args.force:
         _remove_old_plots(out)
     write_outputs(out, plan, rows, outcome.results, meta)
-    if not args.force:
+    if not args.force and not partial:  # `latest`: the newest complete run
         update_latest(out)
     print_tables(plan, rows, console)
     from octarm_gym.apps.leaderboard.seed_spread import print_seed_groups, seed_group_rows
 
     print_seed_groups(seed_group_rows(plan, rows), console)
+    for line in error_lines(rows):
+        console.print(f"[bold red]ERROR[/bold red] {escape(line)}", highlight=False)
+    for line in nonfinite_lines(rows):
+        console.print(f"[yellow]warning:[/yellow] {escape(line)}", highlight=False)
     failed = sum(r.failed for r in outcome.results)
-    console.print(f"{len(outcome.results)} episodes in {wall:.1f} s ({failed} failed); "
-                  f"results in {out}")
+    raised = sum(r.errored for r in outcome.results)
+    console.print(f"{len(outcome.results)} episodes in {wall:.1f} s ({failed} failed"
+                  + (f", {raised} raised: not ranked" if raised else "") + f"); results in {out}")
+    if partial and not args.force:
+        latest = resolve_latest(out.parent)
+        console.print(f"{partial}; {out.parent / LATEST} still points at "
+                      + (f"{latest.name}, the last complete run" if latest else "no run"),
+                      highlight=False)
     return 130 if outcome.interrupted else 0

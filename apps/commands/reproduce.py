@@ -4,7 +4,8 @@
 Re-runs the thesis's simulation studies (``octarm_gym.apps.reproduce.chapterN.run``) and
 writes their PNG figures and ``summary.json`` (one key per chapter) into a new timestamped
 run folder under ``--out`` (default ``results/reproduce/``); ``ROOT/latest`` points at the
-newest (:mod:`octarm_gym.apps.run_dirs`). ``--force --out DIR`` writes into ``DIR`` itself,
+newest complete run (one stopped by Ctrl-C keeps its finished chapters and does not move it;
+:mod:`octarm_gym.apps.run_dirs`). ``--force --out DIR`` writes into ``DIR`` itself,
 e.g. ``results/reproduce/latest``: the chapters re-run replace their figures and their keys of
 ``DIR/summary.json``, the other chapters' keys are kept. Without ``--force`` no existing
 ``summary.json`` is ever read, merged into or replaced. ``--model appendix_d`` (chapter 3
@@ -18,6 +19,7 @@ import argparse
 import importlib
 import json
 import logging
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -77,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     from octarm_gym.apps.progress import progress_bar
     from octarm_gym.apps.reproduce import CHAPTERS
     from octarm_gym.apps.reproduce.common import write_json
-    from octarm_gym.apps.run_dirs import reserve_run_dir, update_latest
+    from octarm_gym.apps.run_dirs import LATEST, reserve_run_dir, update_latest
 
     chapters = list(CHAPTERS) if args.chapter == "all" else [args.chapter]
     model = getattr(args, "model", "pcc")
@@ -105,9 +107,12 @@ def run(args: argparse.Namespace) -> int:
                 write_json(summary_path, summary)  # after each chapter: partial results survive
                 figs = result.get("figures") if isinstance(result, dict) else None
                 written[ch] = list(figs) if figs else []
-    finally:  # also on Ctrl-C: `latest` is the newest run with a summary
-        if written and not args.force:
-            update_latest(out)
+    except KeyboardInterrupt:  # `latest` stays at the newest complete run
+        print(f"PARTIAL: {len(written)} of {len(modules)} chapter(s) done in {out}; "
+              f"{LATEST} not moved", file=sys.stderr)
+        raise
+    if not args.force:
+        update_latest(out)
     print(f"summary: {summary_path}")
     for ch, figs in written.items():
         if not figs:  # a chapter that does not list its figures: show what is there

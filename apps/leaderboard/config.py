@@ -366,6 +366,9 @@ def parse_config(data: Mapping[str, Any], registry: PolicyRegistry,
 def load_config(path: str | Path | None, registry: PolicyRegistry) -> LeaderboardConfig:
     """Read and validate a leaderboard config: a file path, or None for the packaged one."""
     name = DEFAULT_CONFIG if path is None else path
+    if path is not None and Path(path).is_dir():
+        raise ValueError(f"--config {path} is a folder, not a leaderboard config (a YAML file "
+                         "such as configs/leaderboard.yaml)")
     try:
         data = load_yaml(name)
     except FileNotFoundError as exc:

@@ -14,8 +14,14 @@ return                      -        sum of rewards
 steps                       -        number of control steps T (int)
 seconds                     s        T * control_dt
 failed                      -        bool: terminated with a ``termination_reason``
-                                     (diverged, left the limits) or raised an exception
+                                     (diverged, left the limits): an arm failure
 failure_reason              -        the reason string, or None
+status                      -        ``ok``, ``failed`` (an arm failure) or ``error`` (the
+                                     policy or the env raised: not an arm failure)
+error                       -        the exception's text (status ``error``), or None
+nonfinite_actions           -        steps with ``info["action_nonfinite"]``: the action had
+                                     a NaN or infinite component (the env applies NaN as
+                                     0, inf as the bound) (int)
 control_effort              SI       RMS of ``info["tau"]`` over steps and components
 control_effort_normalized   -        RMS of ``info["tau"] / action_scale``
 chattering                  1/s      total variation of the actions per second, averaged
@@ -185,11 +191,8 @@ def chattering_index(actions: np.ndarray | Sequence, control_dt: float) -> float
     return float(tv / (a.shape[1] * a.shape[0] * control_dt))
 
 
-def failure_of(infos: Sequence[Mapping[str, Any]], terminated: bool,
-               error: str | None = None) -> tuple[bool, str | None]:
-    """``(failed, reason)``: an exception, or termination with a ``termination_reason``."""
-    if error is not None:
-        return True, f"error: {error}"
+def failure_of(infos: Sequence[Mapping[str, Any]], terminated: bool) -> tuple[bool, str | None]:
+    """``(failed, reason)``: termination with a ``termination_reason`` (an arm failure)."""
     if terminated and infos:
         reason = infos[-1].get("termination_reason")
         if reason:
@@ -225,24 +228,30 @@ def episode_metrics(
         action_scale: physical units per action unit ``(n_a,)``; None leaves
             ``control_effort_normalized`` NaN.
         terminated: whether the episode ended by termination (not truncation).
-        error: the text of an exception that ended the episode, if any.
+        error: the text of an exception that ended the episode, if any: status ``error``,
+            which is not an arm failure (``failed`` False).
 
     Returns:
         A dict of the names in :func:`metric_names` (NaN where there are no steps), plus
-        ``steps``, ``seconds``, ``failed``, ``failure_reason``.
+        ``steps``, ``seconds``, ``failed``, ``failure_reason``, ``status``, ``error``,
+        ``nonfinite_actions``.
     """
     _check_task(task)
     r = np.asarray(rewards, dtype=float).reshape(-1)
     n = len(infos)
     if r.shape[0] != n:
         raise ValueError(f"got {r.shape[0]} rewards for {n} info dicts")
-    failed, reason = failure_of(infos, terminated, error)
+    failed, reason = failure_of(infos, terminated) if error is None else (False, None)
     out: dict[str, Any] = {
         "return": float(r.sum()),
         "steps": n,
         "seconds": float(n * control_dt),
         "failed": failed,
         "failure_reason": reason,
+        "status": "error" if error is not None else "failed" if failed else "ok",
+        "error": error,
+        "nonfinite_actions": sum(bool(np.any(info.get("action_nonfinite", False)))
+                                 for info in infos),
     }
     if n:
         tau = _stack(infos, "tau").reshape(n, -1)

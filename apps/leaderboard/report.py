@@ -2,9 +2,13 @@
 
 Ranking, per task and scenario: by failure rate (lower first), then the task's ``rank_by``
 metric (its direction from :data:`~octarm_gym.apps.leaderboard.metrics.METRICS`), then the order
-of the policies in the config. ``leaderboard.md`` follows the shape of rl-baselines3-zoo's
-``benchmark.md``: one row per policy and scenario. Every file is written atomically
-(a temporary file in the same folder, then ``os.replace``).
+of the policies in the config. A cell where the policy (or the env) raised is not ranked: its
+row has status ``error`` (rank None), comes after the ranked rows and is marked ERROR in every
+output; its metrics cover the episodes that did not raise. ``leaderboard.md`` follows the shape
+of rl-baselines3-zoo's ``benchmark.md``: one row per policy and scenario. A run stopped early
+(Ctrl-C) says PARTIAL, with the episodes done and planned, at the top of every output, and
+leaves out the tasks that never ran. Every file is written atomically (a temporary file in the
+same folder, then ``os.replace``).
 """
 
 from __future__ import annotations
@@ -40,8 +44,8 @@ PLOTS_DIR = "plots"
 VERSIONED = ("octarm-gym", "numpy", "scipy", "gymnasium", "stable-baselines3", "torch",
              "numba", "matplotlib", "rich", "pyyaml")
 # fixed leading CSV columns; the metrics follow in METRICS order
-CSV_HEAD = ("task", "family", "scenario", "policy", "seed_index", "seed", "failed",
-            "failure_reason", "steps", "seconds")
+CSV_HEAD = ("task", "family", "scenario", "policy", "seed_index", "seed", "status", "failed",
+            "failure_reason", "error", "steps", "seconds", "nonfinite_actions")
 
 
 # ---------------------------------------------------------------- metadata
@@ -111,8 +115,24 @@ def _sort_value(agg: dict[str, Any] | None, higher_is_better: bool) -> float:
     return -agg["mean"] if higher_is_better else agg["mean"]
 
 
+def _error_counts(eps: Sequence[EpisodeResult]) -> dict[str, int]:
+    """``{exception text: episodes}`` of the episodes that raised."""
+    out: dict[str, int] = {}
+    for e in eps:
+        if e.errored:
+            text = str(e.metrics.get("error"))
+            out[text] = out.get(text, 0) + 1
+    return out
+
+
 def summarize_results(plan: Plan, results: Sequence[EpisodeResult]) -> list[dict[str, Any]]:
-    """One row per (task, scenario, policy) with results, ranked within (task, scenario)."""
+    """One row per (task, scenario, policy) with results, ranked within (task, scenario).
+
+    A row's metrics aggregate its episodes that did not raise (``episodes`` of them);
+    ``errors`` maps each exception text to its number of episodes. A row with errors has
+    status ``error`` and rank None, after the ranked rows (status ``ok``).
+    ``nonfinite_actions`` of ``steps``: the steps whose action had a NaN or inf component.
+    """
     cfg = plan.config
     boot = cfg.bootstrap
     cells: dict[tuple[str, str, str], list[EpisodeResult]] = {}
@@ -130,18 +150,26 @@ def summarize_results(plan: Plan, results: Sequence[EpisodeResult]) -> list[dict
                 eps = cells.get((task, scenario, policy))
                 if not eps:
                     continue
-                s = summarize([e.metrics for e in eps], names, boot.confidence,
-                              boot.resamples, boot.seed, boot.min_episodes)
+                errors = _error_counts(eps)
+                s = summarize([e.metrics for e in eps if not e.errored], names,
+                              boot.confidence, boot.resamples, boot.seed, boot.min_episodes)
                 group.append({"task": task, "family": family, "scenario": scenario,
                               "policy": policy, "rank_by": tc.rank_by,
+                              "status": "error" if errors else "ok",
                               "episodes": s.pop("episodes"), "failures": s.pop("failures"),
+                              "errors": errors,
+                              "nonfinite_actions": sum(int(e.metrics.get("nonfinite_actions")
+                                                           or 0) for e in eps),
+                              "steps": sum(int(e.metrics.get("steps") or 0) for e in eps),
                               "metrics": s})
             group.sort(key=lambda row: (
+                row["status"] == "error",
                 _sort_value(row["metrics"]["failure_rate"], False),
                 _sort_value(row["metrics"].get(tc.rank_by), info.higher_is_better),
                 policy_order.index(row["policy"])))
+            ranked = [row for row in group if row["status"] != "error"]
             for rank, row in enumerate(group, 1):
-                row["rank"] = rank
+                row["rank"] = rank if rank <= len(ranked) else None
             rows.extend(group)
     return rows
 
@@ -178,35 +206,91 @@ def table_cells(row: dict[str, Any]) -> list[str]:
 
 # ---------------------------------------------------------------- outputs
 
+def partial_note(meta: dict[str, Any]) -> str | None:
+    """``PARTIAL: k of n episodes done ...`` for a run stopped early, else None."""
+    if meta["complete"]:
+        return None
+    return (f"PARTIAL: {meta['episodes_done']} of {meta['episodes_planned']} planned episodes "
+            "done (the run was interrupted)")
+
+
+def _cell(row: dict[str, Any]) -> str:
+    return f"{row['task']}/{row['scenario']}"
+
+
+def error_lines(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """One line per (policy, exception text): how many episodes raised it, and where."""
+    found: dict[tuple[str, str], list[tuple[str, int]]] = {}
+    for r in rows:
+        for text, n in r.get("errors", {}).items():
+            found.setdefault((r["policy"], text), []).append((_cell(r), n))
+    return [f"{policy} raised in {sum(n for _, n in cells)} episode(s) "
+            f"({', '.join(c for c, _ in cells)}): {text}"
+            for (policy, text), cells in found.items()]
+
+
+def nonfinite_lines(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """One line per policy that sent non-finite actions: how many steps, and where."""
+    found: dict[str, list[dict[str, Any]]] = {}
+    for r in rows:
+        if r.get("nonfinite_actions"):
+            found.setdefault(r["policy"], []).append(r)
+    return [f"{policy} sent NaN or infinite actions in {sum(r['nonfinite_actions'] for r in rs)}"
+            f" of {sum(r['steps'] for r in rs)} steps "
+            f"({', '.join(_cell(r) for r in rs)}); the env applied NaN "
+            "as 0 and inf as the bound, so it scored as those actions"
+            for policy, rs in found.items()]
+
+
+def _md_table(family: str, rows: Sequence[dict[str, Any]]) -> list[str]:
+    cols = table_columns(family)
+    lines = ["|" + "|".join(cols) + "|", "|" + "|".join("-" * max(3, len(c)) for c in cols) + "|"]
+    for r in rows:
+        cells = table_cells(r)
+        if r.get("status") == "error":
+            cells[0] = f"{cells[0]} **ERROR**"
+        lines.append("|" + "|".join(cells) + "|")
+    return lines
+
+
 def markdown(plan: Plan, rows: Sequence[dict[str, Any]], meta: dict[str, Any]) -> str:
     """``leaderboard.md``: per task, the benchmark.md-shaped table."""
     cfg = plan.config
-    lines = ["# OctArm Gym leaderboard", "",
-             f"Generated {meta['date']} by `{meta['command']}`"
-             f" (octarm-gym {meta['versions'].get('octarm-gym')}"
-             + (f", commit {meta['git']['commit'][:10]}{'+dirty' if meta['git']['dirty'] else ''}"
-                if meta.get("git") else "") + ").",
-             f"{cfg.episodes} episode(s) of {cfg.episode_seconds:g} s per cell, seeds "
-             f"{list(cfg.episode_seeds)}; metric values are means, with "
-             f"{cfg.bootstrap.confidence:.0%} bootstrap intervals in brackets when a cell has "
-             f">= {cfg.bootstrap.min_episodes} episodes. Rows are ranked per scenario by "
-             "failure rate first, then the task's ranking metric; a failed episode's metrics "
-             "cover the time until it failed.", ""]
-    if not meta["complete"]:
-        lines += [f"**Partial results**: {meta['episodes_done']} of "
-                  f"{meta['episodes_planned']} episodes.", ""]
+    partial = partial_note(meta)
+    lines = ["# OctArm Gym leaderboard", ""]
+    if partial:
+        lines += [f"**{partial}.** Tasks that never ran are left out; a cell's `episodes` "
+                  "column says how many of its episodes ran.", ""]
+    lines += [f"Generated {meta['date']} by `{meta['command']}`"
+              f" (octarm-gym {meta['versions'].get('octarm-gym')}"
+              + (f", commit {meta['git']['commit'][:10]}"
+                 f"{'+dirty' if meta['git']['dirty'] else ''}" if meta.get("git") else "")
+              + ").",
+              ("Planned: " if partial else "")
+              + f"{cfg.episodes} episode(s) of {cfg.episode_seconds:g} s per cell, seeds "
+              f"{list(cfg.episode_seeds)}; metric values are means, with "
+              f"{cfg.bootstrap.confidence:.0%} bootstrap intervals in brackets when a cell has "
+              f">= {cfg.bootstrap.min_episodes} episodes. Rows are ranked per scenario by "
+              "failure rate first, then the task's ranking metric; a failed episode's metrics "
+              "cover the time until it failed. Rows marked ERROR (the policy raised) are not "
+              "ranked: they follow the ranked rows.", ""]
+    not_run = [task for task in cfg.tasks if not any(r["task"] == task for r in rows)]
     for task, tc in cfg.tasks.items():
         family = plan.families[task]
         task_rows = [r for r in rows if r["task"] == task]
+        if partial and not task_rows:
+            continue
         lines += [f"## {task}", "",
                   f"`{tc.env_id}`" + (f" {tc.kwargs}" if tc.kwargs else "")
                   + f" ({family}); {ranking_text(tc.rank_by, '`')}.", ""]
-        cols = table_columns(family)
-        lines.append("|" + "|".join(cols) + "|")
-        lines.append("|" + "|".join("-" * max(3, len(c)) for c in cols) + "|")
-        for r in task_rows:
-            lines.append("|" + "|".join(table_cells(r)) + "|")
-        lines.append("")
+        lines += [*_md_table(family, task_rows), ""]
+        errors = error_lines(task_rows)
+        if errors:
+            lines += ["ERROR (not ranked; the exception's text per policy):", "",
+                      *(f"- {line}" for line in errors), ""]
+        nonfinite = nonfinite_lines(task_rows)
+        if nonfinite:
+            lines += ["Non-finite actions:", "", *(f"- {line}" for line in nonfinite), ""]
     for comp in cfg.comparisons:
         chosen = [r for s in comp.scenarios for p in comp.policies for r in rows
                   if r["task"] == comp.task and r["scenario"] == s and r["policy"] == p]
@@ -214,12 +298,8 @@ def markdown(plan: Plan, rows: Sequence[dict[str, Any]], meta: dict[str, Any]) -
             continue
         family = plan.families[comp.task]
         lines += [f"## {comp.title}", "",
-                  f"Rows of `{comp.task}` side by side (comparison `{comp.name}`).", ""]
-        cols = table_columns(family)
-        lines.append("|" + "|".join(cols) + "|")
-        lines.append("|" + "|".join("-" * max(3, len(c)) for c in cols) + "|")
-        lines += ["|" + "|".join(table_cells(r)) + "|" for r in chosen]
-        lines.append("")
+                  f"Rows of `{comp.task}` side by side (comparison `{comp.name}`).", "",
+                  *_md_table(family, chosen), ""]
     skipped = meta.get("skipped_not_applicable") or []
     if skipped:
         lines += ["Not applicable (skipped): "
@@ -228,6 +308,9 @@ def markdown(plan: Plan, rows: Sequence[dict[str, Any]], meta: dict[str, Any]) -
     if skipped:
         lines += ["Scenarios not run (not applicable to the task): "
                   + ", ".join(f"{s['scenario']} on {s['task']}" for s in skipped) + ".", ""]
+    if partial and not_run:
+        lines += ["Not run (interrupted before their first episode): "
+                  + ", ".join(not_run) + ".", ""]
     return "\n".join(lines)
 
 
@@ -239,17 +322,25 @@ def to_json(rows: Sequence[dict[str, Any]], results: Sequence[EpisodeResult],
                "seed_index": r.seed_index, "seed": r.seed,
                **{k: [float(f"{v:.6g}") for v in vals] for k, vals in r.curve.items()}}
               for r in results if r.curve]  # 6 significant digits: plots, not analysis
-    doc = {"metadata": meta, "summary": list(rows), "episodes": episodes, "curves": curves}
+    partial = partial_note(meta)
+    doc = {"status": "PARTIAL" if partial else "COMPLETE",
+           **({"partial": partial} if partial else {}),
+           "episodes_done": meta["episodes_done"], "episodes_planned": meta["episodes_planned"],
+           "metadata": meta, "summary": list(rows), "episodes": episodes, "curves": curves}
     if seed_groups:  # trained runs of seed groups: the spread across seeds (seed_spread)
         doc["seed_groups"] = list(seed_groups)
     return json.dumps(to_jsonable(doc), indent=1, allow_nan=False) + "\n"
 
 
-def to_csv(results: Sequence[EpisodeResult]) -> str:
+def to_csv(results: Sequence[EpisodeResult], meta: dict[str, Any] | None = None) -> str:
+    """One row per episode; a partial run's first line is the comment ``# PARTIAL: ...``."""
     present = {k for r in results for k in r.metrics}
     cols = list(CSV_HEAD) + [k for k in METRICS if k in present and k not in CSV_HEAD]
     cols += sorted(present - set(cols))
     buf = io.StringIO()
+    partial = partial_note(meta) if meta is not None else None
+    if partial:
+        buf.write(f"# {partial}\n")
     writer = csv.DictWriter(buf, fieldnames=cols, extrasaction="ignore", lineterminator="\n")
     writer.writeheader()
     for r in results:
@@ -290,16 +381,18 @@ def _new_figure(figsize: tuple[float, float]) -> Any:
 
 
 FAILED_HATCH = "////"
+ERROR_HATCH = "xxx"
 
 
 def bar_chart(task: str, metric: str, rows: Sequence[dict[str, Any]],
-              scenarios: Sequence[str], policies: Sequence[str]) -> Any:
+              scenarios: Sequence[str], policies: Sequence[str], note: str | None = None) -> Any:
     """``metric`` per policy (groups) and scenario (colors), as a matplotlib Figure.
 
     Bars of cells with failed episodes are hatched and annotated ``k/n failed`` (their
-    metrics cover only the time until the failure); a cell without a value says so. Error
+    metrics cover only the time until the failure); a cell without a value says so. A cell
+    where the policy raised (status ``error``) is cross-hatched and annotated ``ERROR``. Error
     bars (the bootstrap interval, else the standard deviation) only for cells of more than
-    one episode.
+    one episode. ``note``: added to the title (e.g. PARTIAL).
     """
     from matplotlib.patches import Patch
 
@@ -311,10 +404,10 @@ def bar_chart(task: str, metric: str, rows: Sequence[dict[str, Any]],
     x = np.arange(len(policies))
     by = {(r["scenario"], r["policy"]): r for r in rows}
     handles = []
-    any_failed = False
+    any_failed = any_error = False
     for i, scenario in enumerate(scenarios):
         xs = x + (i - (len(scenarios) - 1) / 2) * width
-        means, lo, hi, spread, failed, n_eps = [], [], [], [], [], []
+        means, lo, hi, spread, failed, n_eps, raised = [], [], [], [], [], [], []
         for p in policies:
             row = by.get((scenario, p)) or {}
             agg = row.get("metrics", {}).get(metric) or {}
@@ -324,6 +417,7 @@ def bar_chart(task: str, metric: str, rows: Sequence[dict[str, Any]],
             rate = (row.get("metrics", {}).get("failure_rate") or {}).get("mean") or 0.0
             failed.append(int(round(rate * n)))
             n_eps.append(n)
+            raised.append(sum((row.get("errors") or {}).values()))
             if m is not None and n > 1 and agg.get("ci_low") is not None:
                 lo.append(max(0.0, m - agg["ci_low"])), hi.append(max(0.0, agg["ci_high"] - m))
             elif m is not None and n > 1 and agg.get("std") is not None:
@@ -333,7 +427,16 @@ def bar_chart(task: str, metric: str, rows: Sequence[dict[str, Any]],
             spread.append(n > 1 and m is not None and np.isfinite(lo[-1]))
         bars = ax.bar(xs, means, width, label=scenario)
         handles.append(Patch(facecolor=bars.patches[0].get_facecolor(), label=scenario))
-        for bar, xi, m, up, k, n in zip(bars.patches, xs, means, hi, failed, n_eps):
+        for bar, xi, m, up, k, n, e in zip(bars.patches, xs, means, hi, failed, n_eps, raised):
+            y = (m + (up if np.isfinite(up) else 0.0)) if np.isfinite(m) else 0.0  # above the bar
+            if e > 0:
+                any_error = True
+                bar.set_hatch(ERROR_HATCH)
+                bar.set_edgecolor("red")
+                ax.annotate(f"ERROR: {e} raised", (xi, max(y, 0.0)), xytext=(0, 2),
+                            textcoords="offset points", ha="center", va="bottom",
+                            rotation=90, fontsize=6, color="red")
+                continue
             if k > 0:
                 any_failed = True
                 bar.set_hatch(FAILED_HATCH)
@@ -341,7 +444,6 @@ def bar_chart(task: str, metric: str, rows: Sequence[dict[str, Any]],
                 bar.set_linewidth(0.5)
             if n == 0:
                 continue
-            y = (m + (up if np.isfinite(up) else 0.0)) if np.isfinite(m) else 0.0  # above the bar
             if k > 0 or not np.isfinite(m):
                 text = f"{k}/{n} failed" if np.isfinite(m) else f"{k}/{n} failed, no value"
                 ax.annotate(text, (xi, max(y, 0.0)), xytext=(0, 2), textcoords="offset points",
@@ -354,10 +456,13 @@ def bar_chart(task: str, metric: str, rows: Sequence[dict[str, Any]],
     if any_failed:
         handles.append(Patch(facecolor="white", edgecolor="black", hatch=FAILED_HATCH,
                              label="failed episodes\n(metric until the failure)"))
+    if any_error:
+        handles.append(Patch(facecolor="white", edgecolor="red", hatch=ERROR_HATCH,
+                             label="ERROR: the policy\nraised (not ranked)"))
     ax.set_xticks(x, [_wrap(p) for p in policies], fontsize=8)
     ax.set_xlabel("policy", fontsize=8)
     ax.set_ylabel(_axis_label(metric), fontsize=8)
-    ax.set_title(f"{task}: {metric}", fontsize=9)
+    ax.set_title(f"{task}: {metric}" + (f" ({note})" if note else ""), fontsize=9)
     ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.grid(axis="y", alpha=0.3)
     ax.margins(y=0.25)  # room for the annotations
@@ -367,7 +472,7 @@ def bar_chart(task: str, metric: str, rows: Sequence[dict[str, Any]],
 
 
 def curve_chart(task: str, family: str, scenario: str, policies: Sequence[str],
-                results: Sequence[EpisodeResult]) -> Any:
+                results: Sequence[EpisodeResult], note: str | None = None) -> Any:
     """The error signal over time of ``policies`` (mean over episodes, min-max band).
 
     A failed episode's curve ends with an ``x`` at its failure, and its policy's legend
@@ -409,8 +514,8 @@ def curve_chart(task: str, family: str, scenario: str, policies: Sequence[str],
                               label=f"{policy} (mean of {len(curves)}{tag})"))
     ax.set_xlabel("time [s]")
     ax.set_ylabel(ERROR_SIGNAL_LABEL[family])
-    ax.set_title(f"{task} ({scenario}): best {len(policies)} policies; x = failure",
-                 fontsize=9)
+    ax.set_title(f"{task} ({scenario}): best {len(policies)} policies; x = failure"
+                 + (f" ({note})" if note else ""), fontsize=9)
     ax.legend(handles=handles, fontsize=7)
     ax.grid(alpha=0.3)
     fig.subplots_adjust(left=0.13, right=0.98, top=0.91, bottom=0.14)
@@ -418,9 +523,9 @@ def curve_chart(task: str, family: str, scenario: str, policies: Sequence[str],
 
 
 def write_plots(out: Path, plan: Plan, rows: Sequence[dict[str, Any]],
-                results: Sequence[EpisodeResult]) -> list[Path]:
-    """Bar charts per task and metric (:func:`bar_chart`); error curves of the top 3
-    (:func:`curve_chart`)."""
+                results: Sequence[EpisodeResult], note: str | None = None) -> list[Path]:
+    """Bar charts per task and metric (:func:`bar_chart`); error curves of the top 3 ranked
+    (:func:`curve_chart`). ``note``: added to every title (e.g. PARTIAL)."""
     cfg = plan.config
     paths: list[Path] = []
     plots = out / PLOTS_DIR
@@ -433,13 +538,13 @@ def write_plots(out: Path, plan: Plan, rows: Sequence[dict[str, Any]],
         policies = [p for p in cfg.policies if any(r["policy"] == p for r in task_rows)]
         for metric in ("return", *KEY_METRICS[family], "failure_rate"):
             path = plots / f"bar_{task}_{metric}.png"
-            _save_figure(bar_chart(task, metric, task_rows, scenarios, policies), path)
+            _save_figure(bar_chart(task, metric, task_rows, scenarios, policies, note), path)
             paths.append(path)
         ref = "nominal" if "nominal" in scenarios else scenarios[0]
-        best = [r["policy"] for r in sorted(task_rows, key=lambda r: r["rank"])
-                if r["scenario"] == ref][:3]
+        best = [r["policy"] for r in sorted(task_rows, key=lambda r: r["rank"] or math.inf)
+                if r["scenario"] == ref and r["rank"] is not None][:3]
         path = plots / f"curves_{task}.png"
-        _save_figure(curve_chart(task, family, ref, best, results), path)
+        _save_figure(curve_chart(task, family, ref, best, results, note), path)
         paths.append(path)
     return paths
 
@@ -454,14 +559,16 @@ def write_outputs(out: str | Path, plan: Plan, rows: Sequence[dict[str, Any]],
     out.mkdir(parents=True, exist_ok=True)
     groups = seed_group_rows(plan, rows)
     atomic_write_text(out / "leaderboard.json", to_json(rows, results, meta, groups))
-    atomic_write_text(out / "leaderboard.csv", to_csv(results))
+    atomic_write_text(out / "leaderboard.csv", to_csv(results, meta))
     md = markdown(plan, rows, meta)
     if groups:
         md = md.rstrip("\n") + "\n\n" + seed_group_markdown(groups)
     atomic_write_text(out / "leaderboard.md", md)
     paths = [out / name for name in OUTPUT_FILES]
     if plots:
-        paths += write_plots(out, plan, rows, results)
+        note = None if meta["complete"] else \
+            f"PARTIAL {meta['episodes_done']}/{meta['episodes_planned']}"
+        paths += write_plots(out, plan, rows, results, note)
     return paths
 
 
@@ -506,7 +613,8 @@ def print_tables(plan: Plan, rows: Sequence[dict[str, Any]], console: Any) -> No
             if r["episodes"] > 1 and ret["std"] is not None:
                 ret_text += f" ± {_g3(ret['std'])}"
             end = i + 1 < len(task_rows) and task_rows[i + 1]["scenario"] != r["scenario"]
-            table.add_row(r["scenario"] if r["scenario"] != last else "", str(r["rank"]),
+            rank = "ERROR" if r["rank"] is None else str(r["rank"])
+            table.add_row(r["scenario"] if r["scenario"] != last else "", rank,
                           r["policy"], ret_text,
                           *(_g3((m.get(k) or {}).get("mean")) for k in KEY_METRICS[family]),
                           _g3(m["failure_rate"]["mean"]), str(r["episodes"]),

@@ -5,8 +5,9 @@ is made from the spec's id and kwargs, the policy from the spec's registry entry
 env is reset with the spec's seed. So the results do not depend on the number of worker
 processes, on the backend (:mod:`octarm_gym.apps.backends`: worker processes or Ray tasks) or
 on the order in which they finish; :func:`run_episodes` returns them sorted by spec. A
-policy or env that raises inside an episode gives a failed episode carrying the exception
-text, not a crash of the run. Ctrl-C stops the run and keeps the finished episodes.
+policy or env that raises inside an episode (or a job whose worker died) gives an episode of
+status ``error`` carrying the exception text: not an arm failure, and not a crash of the run.
+Ctrl-C stops the run and keeps the finished episodes.
 """
 
 from __future__ import annotations
@@ -74,7 +75,13 @@ class EpisodeResult:
 
     @property
     def failed(self) -> bool:
+        """An arm failure (diverged, left the limits); an exception is :attr:`errored`."""
         return bool(self.metrics.get("failed"))
+
+    @property
+    def errored(self) -> bool:
+        """The policy or the env raised (the text in ``metrics["error"]``)."""
+        return self.metrics.get("status") == "error"
 
     def row(self) -> dict[str, Any]:
         """Identity and metrics as one flat dict (a CSV row)."""
@@ -210,8 +217,8 @@ def _curve(family: str, infos: list[dict[str, Any]], control_dt: float,
 
 
 def run_episode(spec: EpisodeSpec) -> EpisodeResult:
-    """Run one episode (:func:`octarm_gym.apps.rollout.rollout`); exceptions become a failed
-    episode with their text."""
+    """Run one episode (:func:`octarm_gym.apps.rollout.rollout`); an exception becomes an
+    episode of status ``error`` with its text."""
     import gymnasium as gym
 
     ensure_envs_registered()
@@ -255,7 +262,7 @@ def run_episode(spec: EpisodeSpec) -> EpisodeResult:
 
 def _crashed(spec: EpisodeSpec, why: str, tb: str | None = None,
              terminated: bool = False) -> EpisodeResult:
-    """A failed episode without steps' metrics, its reason ``why``."""
+    """An episode of status ``error`` without steps' metrics, its reason ``why``."""
     metrics = episode_metrics(spec.family, [], [], np.zeros((0, 1)), 1.0, None, terminated,
                               why)
     return EpisodeResult(spec.order, spec.task, spec.family, spec.scenario, spec.policy,
@@ -281,7 +288,7 @@ def run_episodes(specs: Sequence[EpisodeSpec], workers: int = 1, progress: bool 
 
     Returns the results sorted by spec, and whether Ctrl-C stopped the run early (then only
     the finished episodes are returned). An episode whose job raised or whose worker died
-    is a failed episode with the reason.
+    is an episode of status ``error`` with the reason.
     """
     if backend is None:
         backend = ProcessBackend(workers)
@@ -292,8 +299,9 @@ def run_episodes(specs: Sequence[EpisodeSpec], workers: int = 1, progress: bool 
 
     def done(res: EpisodeResult) -> None:
         results.append(res)
-        if res.failed:
-            log.debug("failed: %s %s", res.row()["policy"], res.metrics.get("failure_reason"))
+        if res.failed or res.errored:
+            log.debug("%s: %s %s", res.metrics.get("status"), res.policy,
+                      res.metrics.get("failure_reason") or res.metrics.get("error"))
         if on_result is not None:
             on_result(res)
         bar.advance(bar_task)

@@ -134,8 +134,8 @@ class LeaderboardEvaluator:
         log.info("reference: %d baseline episodes on %s/%s", len(plan.specs), self.task,
                  self.scenario)
         outcome = run_episodes(plan.specs, workers=workers or default_workers(), progress=False)
-        rows = summarize_results(plan, outcome.results)
-        if not rows:
+        rows = [r for r in summarize_results(plan, outcome.results) if r["rank"] is not None]
+        if not rows:  # none ran, or every baseline raised
             return
         best = min(rows, key=lambda r: r["rank"])  # the leaderboard's own ranking
         self.reference_name = best["policy"]
@@ -162,9 +162,12 @@ class LeaderboardEvaluator:
         rank = (scores.get("failure_rate", math.inf), key if math.isfinite(key) else math.inf)
         n = len(outcome.results)
         failed = sum(r.failed for r in outcome.results)
+        raised = sum(r.errored for r in outcome.results)
+        if raised:  # an agent that raises is never the best checkpoint
+            rank = (math.inf, math.inf)
         ref = ""
         if self.reference_name is not None:
             ref = f" ({self.reference_name} {self.reference.get(self.rank_by, math.nan):.3g})"
         summary = (f"{self.rank_by} {value:.3g}{ref}, return {scores.get('return', math.nan):.4g},"
-                   f" failed {failed}/{n}")
+                   f" failed {failed}/{n}" + (f", raised {raised}/{n}" if raised else ""))
         return Evaluation(metrics, rank, summary)
