@@ -30,6 +30,12 @@ class _Forward:
 
     _core: TaskCore
 
+    @property
+    def core(self) -> TaskCore:
+        """The batched task core (its task API: ``reset_task``, ``set_state``, ``evaluate``;
+        ``envs/README.md``, "The task API")."""
+        return self._core
+
     def __getattr__(self, name: str) -> Any:
         if name != "_core" and "_core" in self.__dict__ and (
                 name in FORWARDED or name in getattr(self._core, "forwarded_extra", ())):

@@ -1,7 +1,7 @@
 """Task configuration: YAML defaults under ``configs/tasks/`` merged with constructor kwargs.
 
-Every env reads ``configs/tasks/common.yaml`` and its task file (``tracking.yaml``,
-``self_motion.yaml``, ``teleop.yaml``); the ``config=`` kwarg (a mapping or a YAML path) and
+Every env reads ``configs/tasks/common.yaml`` and its task file (the ``yaml`` of its row in
+:mod:`octarm_gym.envs.tasks`); the ``config=`` kwarg (a mapping or a YAML path) and
 the named kwargs override them, in that order. Everything is validated here, at
 construction, with a ``ValueError`` that names the field and the allowed values.
 """
@@ -17,12 +17,11 @@ from typing import Any
 import numpy as np
 
 from octarm_gym.config import check_positive, load_yaml
+from octarm_gym.envs.tasks import FAMILIES, TASK_SPECS
 from octarm_gym.model.params import SECTION_FIELDS, PlanarParams, default_params
 
-TASK_FILES = {"tracking": "tasks/tracking.yaml", "self_motion": "tasks/self_motion.yaml",
-              "teleop": "tasks/teleop.yaml", "reach": "tasks/reach.yaml"}
-TASK_FILES["spatial_tracking"] = "tasks/spatial_tracking.yaml"  # issue 13, the 9-DOF arm
-TASKS: tuple[str, ...] = tuple(TASK_FILES)  # the task families (env.unwrapped.task)
+TASK_FILES = {s.family: s.yaml for s in TASK_SPECS}  # family -> its defaults (the task table)
+TASKS: tuple[str, ...] = FAMILIES  # the task families (env.unwrapped.task)
 COMMON_FILE = "tasks/common.yaml"
 ACTUATIONS = ("torque", "pneumatic")
 # the planar dynamic model of the plant and of nominal_model: "pcc" (PlanarPCC, MODEL.md 3) or

@@ -35,7 +35,6 @@ class ReachCore(TaskCore):
     """Batched logic of the reaching task."""
 
     task = "reach"
-    env_id = "OctArm/Reach-v0"
     extra_kwargs = ("n_obstacles", "spatial")
     reset_options = ("q", "qd", "target", "obstacles")
 

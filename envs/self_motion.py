@@ -57,7 +57,6 @@ class SelfMotionCore(TaskCore):
     """Batched logic of the self-motion task (all levels)."""
 
     task = "self_motion"
-    env_id = "OctArm/SelfMotion-v0"
     extra_kwargs = ("level", "mode", "init")
     models = C.MODELS  # appendix_d at the dynamic level only
 

@@ -34,7 +34,6 @@ class SpatialTrackingCore(TrackingCore):
     """Batched logic of the spatial tracking task (the planar tracking task on SpatialPCC)."""
 
     task = "spatial_tracking"
-    env_id = "OctArm/SpatialTracking-v0"
     trajectories = SPATIAL_TRAJECTORIES
     fixed_trajectories = ("whirl", "thesis_sim", "thesis_exp")
     render_3d = True  # envs/rendering.py draws it in a 3-D view

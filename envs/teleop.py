@@ -45,7 +45,6 @@ class TeleopCore(TaskCore):
     """Batched logic of the teleoperation task."""
 
     task = "teleop"
-    env_id = "OctArm/Teleop-v0"
     extra_kwargs = ("master_model", "master_offset", "init")
     trajectories = OPERATOR_TRAJECTORIES
 

@@ -17,7 +17,6 @@ class TrackingCore(TaskCore):
     """Batched logic of the configuration-tracking task."""
 
     task = "tracking"
-    env_id = "OctArm/ConfigTracking-v0"
     extra_kwargs = ("init_offset",)
     trajectories = CONFIG_TRAJECTORIES
 

@@ -2,11 +2,12 @@
 
 On the rig the observation, reward and ``info`` must be exactly those of the simulated task
 (so that any policy runs unchanged and the leaderboard's metrics apply). Rather than
-re-implementing each task's layout, :class:`TaskMirror` holds the task's core
-(:class:`octarm_gym.envs.core.TaskCore`, one row) and, every control period, overwrites its
-arm state with the measured one and lets the core compute the rest (the desired trajectory
-at that time, the master arm of teleoperation, the tip of self-motion). The core's plant is
-never stepped.
+re-implementing each task's layout, :class:`TaskMirror` holds the task's core (one row) and
+drives it through the task API of :class:`octarm_gym.envs.task_side.TaskSide`
+(``envs/README.md``, "The task API"): ``reset_task`` from the measured start,
+``set_state`` with each measured state, ``evaluate`` for the desired trajectory at that time,
+the master arm of teleoperation, the tip of self-motion, the reward and the info. The core's
+plant side is never stepped.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.utils import seeding
 
 from octarm_gym.envs.core import TaskCore, row_info
 
@@ -32,7 +34,7 @@ class TaskMirror:
             raise ValueError(f"{bad} describe the simulator, not the rig; they do not apply to "
                              f"the hardware env")
         self.env = gym.make(env_id, **kwargs).unwrapped
-        core = getattr(self.env, "_core", None)
+        core = getattr(self.env, "core", None)
         if not isinstance(core, TaskCore) or core.B != 1:
             raise ValueError(f"{env_id} is not an OctArm Gym task")
         if core.kinematic:
@@ -40,6 +42,7 @@ class TaskMirror:
                              f"takes generalized forces (use level='dynamic')")
         self.core = core
         self.env_id = env_id
+        self.rng: np.random.Generator | None = None
 
     @property
     def config(self) -> dict[str, Any]:
@@ -47,44 +50,28 @@ class TaskMirror:
 
     def reset(self, q: np.ndarray, qd: np.ndarray, seed: int | None = None,
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
-        """A new episode (its random trajectory/goal drawn from ``seed``) starting from the
-        measured ``q, qd``; the task's observation and info."""
-        self.env.reset(seed=seed, options=options)
-        c = self.core
-        c.q[0], c.qd[0] = q, qd
-        c.t[0], c.steps[0] = 0.0, 0
-        c._after_reset(np.zeros(1, dtype=np.int64))
-        obs = c._observe(None, reset=True)[0].copy()
-        zeros = np.zeros((1, c.action_dim))
-        return obs, self._info(zeros, zeros, False, False, None, c._metrics())
-
-    def _info(self, tau: np.ndarray, tau_command: np.ndarray, clipped: bool, nonfinite: bool,
-              reason: str | None, metrics: dict[str, np.ndarray]) -> dict[str, Any]:
-        info = self.core._base_info(tau, tau_command, np.array([clipped]),
-                                    np.array([reason], dtype=object), metrics,
-                                    nonfinite=np.array([nonfinite]))
-        return row_info(info, 0)
+        """A new episode (its random trajectory/goal drawn from ``seed``, as ``env.reset``
+        seeds its generator) starting from the measured ``q, qd``; the task's observation
+        and info."""
+        if seed is not None or self.rng is None:
+            self.rng = seeding.np_random(seed)[0]
+        obs, info = self.core.reset_task(np.zeros(1, dtype=np.int64), [self.rng],
+                                         {**(options or {}), "q": q, "qd": qd})
+        return obs[0].copy(), row_info(info, 0)
 
     def observe(self, q: np.ndarray, qd: np.ndarray, t: float, action: np.ndarray,
                 tau: np.ndarray, tau_command: np.ndarray, terminated: bool,
                 reason: str | None) -> tuple[np.ndarray, float, dict[str, Any]]:
         """Advance the task by one control period to time ``t`` with the measured state;
-        ``action`` is the policy's (the reward's action cost uses it as the task does)."""
+        ``action`` is the policy's (the reward's action cost uses it as the task does),
+        ``terminated``/``reason`` the safety supervisor's."""
         c = self.core
-        c.q[0], c.qd[0] = q, qd
-        c.t[0] = t
-        c.steps[0] += 1
-        c._after_physics(None)
-        metrics = c._metrics()
-        raw = np.asarray(action, float).reshape(1, -1)
-        nonfinite = not bool(np.all(np.isfinite(raw)))
-        clipped = not bool(np.all(np.abs(raw) <= 1.0))
-        a = np.clip(np.where(np.isnan(raw), 0.0, raw), -1.0, 1.0)
-        reward = float(c._reward(a, metrics, np.array([terminated]))[0])
-        obs = c._observe(None)[0].copy()
-        info = self._info(np.asarray(tau, float)[None, :], np.asarray(tau_command, float)[None, :],
-                          clipped, nonfinite, reason, metrics)
-        return obs, reward, info
+        c.set_state(np.asarray(q, float)[None, :], np.asarray(qd, float)[None, :], t)
+        obs, reward, _, _, info = c.evaluate(
+            np.asarray(action, float).reshape(1, -1), np.asarray(tau, float)[None, :],
+            np.asarray(tau_command, float)[None, :], terminated=np.array([terminated]),
+            reasons=np.array([reason], dtype=object))
+        return obs[0].copy(), float(reward[0]), row_info(info, 0)
 
 
 __all__ = ["SIM_ONLY", "TaskMirror"]

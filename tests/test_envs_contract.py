@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 import octarm_gym
-from octarm_gym.registration import ENV_IDS, register_envs
+from octarm_gym.envs.tasks import ENV_IDS
+from octarm_gym.registration import register_envs
 
 IDS = sorted(ENV_IDS)
 LAYOUTS = {
