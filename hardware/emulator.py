@@ -72,6 +72,7 @@ class EmulatorConfig:
     jitter_s: float = 0.0005
     bridge_watchdog_s: float = 0.1
     faults: FaultConfig = field(default_factory=FaultConfig)
+    rearm_resets: bool = True
 
     @classmethod
     def load(cls, source: str | Path | Mapping[str, Any] | None = None,
@@ -143,6 +144,7 @@ class RigSimulator:
         self.mode = Mode.HOLD
         self.armed = False
         self.latched = False
+        self.q0 = q0.copy()
         self.watchdog_expired = False
         self.echo = NO_COMMAND
         self._seq_filter = SequenceFilter()
@@ -151,6 +153,7 @@ class RigSimulator:
         self._pending: list[tuple[int, Command]] = []
         self._sticky = Status.NONE
         self.state_seq = 0
+        self.idle_outputs = volts.copy()  # restored by a re-arm (HOLD with ARM) after a vent
         self.clamped_commands = 0  # RUN commands outside the bridge's voltage limits
         self.events: list[tuple[float, str]] = []
         # load the compiled kernels now, not at the first real-time sample
@@ -276,6 +279,19 @@ class RigSimulator:
                 self.events.append((self.t, "rearmed"))
             self.latched = self.watchdog_expired = False
         if self.latched:
+    def _restore_idle(self) -> None:
+        """A re-arm (HOLD with ARM) of a vented bridge: its idle outputs again; with
+        ``rearm_resets`` the operator has also put the limp arm back at its initial pose
+        (a vented arm lies on its end stops, outside the hard limits, and the emulated
+        swing back from there does not settle within seconds: a rig is reset by hand)."""
+        self.outputs = self.idle_outputs.copy()
+        self.mode = Mode.HOLD
+        if self.cfg.rearm_resets:
+            self.q = self.q0[None, :].copy()
+            self.qd = np.zeros_like(self.q)
+            self.p = self.chain.pressures(self.outputs).reshape(1, -1, 3)
+        self.events.append((self.t, "idle_restored"))
+
             return
         if cmd.mode == Mode.RUN:
             v = self.reg.clamp(np.asarray(cmd.voltages, float))
@@ -285,13 +301,16 @@ class RigSimulator:
             self.outputs = v
             self.mode = Mode.RUN
         elif cmd.mode == Mode.HOLD:
-            self.mode = Mode.HOLD
+            if self.mode not in (Mode.VENT, Mode.ESTOP):  # a vented bridge stays vented
+                self.mode = Mode.HOLD
         elif cmd.mode == Mode.VENT:
             if self.mode != Mode.VENT:
                 self.events.append((self.t, "vent"))
             self._vent(latch=False)
         else:
             self.events.append((self.t, "estop"))
+            if cmd.mode == Mode.HOLD and self.mode in (Mode.VENT, Mode.ESTOP):
+                self._restore_idle()
             self.mode = Mode.ESTOP
             self._vent(latch=True)
 

@@ -313,22 +313,34 @@ class OctArmEnv(gym.Env):
             self.chain.bias_voltages
         self._fresh = False
         tries = 0
+        self._last_state = None
+        first = (self._seq + 1) & U32  # this pre-flight's first command
         while True:
             self._send(Mode.HOLD, self.cal.regulators.clamp(held), self._now(), flags)
             self._wait_tick()
             tries += 1
             st = self._last_state
-            ok = self._fresh and st is not None and not (st.status & FAULT_STATUS)
-            if ok and st.echo_seq != NO_COMMAND:
+            echo = NO_COMMAND if not self._fresh or st is None else st.echo_seq
+            if echo != NO_COMMAND and 0 < (echo - self._seq) & U32 < 1 << 31:
+                # the bridge last applied a newer command of another session: continue its
+                # sequence, so that ours are newer than the last it accepted
+                self._seq = echo
+                first = (self._seq + 1) & U32
+                continue
+            ours = echo != NO_COMMAND and (echo - first) & U32 <= (self._seq - first) & U32
+            if ours and not (st.status & (FAULT_STATUS | Status.VENTED)):
                 break
             if self._now() >= limit or (self.clock.virtual and tries * self.lockstep_timeout
+            if ours and not self.arm and st.status & (Status.LATCHED | Status.VENTED):
+                raise PreflightError(_vented_message(st.status))
                                         > self.cal.run.connect_timeout_s + 1.0):
                 if st is None:
                     raise PreflightError(f"pre-flight: no valid state from {self.transport.uri} "
                                          f"within {self.cal.run.connect_timeout_s:g} s")
-                if st.status & Status.LATCHED:
-                    raise PreflightError("pre-flight: the bridge is latched (estop or its "
-                                         "watchdog); clear it and re-run with --arm")
+                if st.status & (Status.LATCHED | Status.VENTED):
+                    raise PreflightError(_vented_message(st.status) if not self.arm else
+                                         "pre-flight: the bridge stays vented although armed "
+                                         "(--arm): check its estop")
                 if st.status & FAULT_STATUS:
                     raise PreflightError(f"pre-flight: the bridge reports status "
                                          f"{Status(st.status)!r}")
@@ -457,6 +469,13 @@ class OctArmEnv(gym.Env):
 
 
 def _describe(exc: BaseException, where: str) -> str:
+def _vented_message(status: int) -> str:
+    why = "latched: estop or its watchdog" if status & Status.LATCHED else \
+        "vented, e.g. by the end of a previous run"
+    return (f"pre-flight: the bridge is {why}; re-run with --arm to re-arm it (it restores "
+            f"its idle pressures; the arm must be back at its start pose)")
+
+
     text = str(exc)
     return f"{type(exc).__name__} during {where}" + (f": {text}" if text else "")
 

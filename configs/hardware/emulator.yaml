@@ -29,3 +29,6 @@ faults:
   stuck_value_m: 0.3             # ... this length [m] ...
   stuck_at_s: 0.0                # ... from this rig time [s]
   seed: 0
+# a re-arm (HOLD with ARM, `octarm deploy --arm`) of a vented bridge restores the idle outputs;
+# true: the emulated operator also puts the limp arm back at `initial` (as by hand on a rig)
+rearm_resets: true
