@@ -16,12 +16,13 @@ from typing import Any
 import numpy as np
 
 from octarm_gym.config import check_exact_keys, check_keys, load_yaml
+from octarm_gym.hardware.auth import AuthConfig, auth_config
 from octarm_gym.hardware.protocol import N_CHANNELS
 
 DEFAULT_CALIBRATION = "octarm"
 _SECTIONS = N_CHANNELS // 3
 _TOP = {"pneumatic", "regulators", "encoders", "sensing", "limits", "watchdog", "run",
-        "quanser"}
+        "quanser", "auth"}
 _PNEUMATIC = {"radius", "area", "p_max", "p_bias", "time_constant"}
 
 
@@ -160,6 +161,7 @@ class Calibration:
     watchdog: WatchdogConfig
     run: RunConfig
     quanser: dict[str, Any]
+    auth: AuthConfig  # where the rig key is (hardware/auth.py)
 
     def pneumatic_block(self, task_block: Mapping[str, Any]) -> dict[str, Any]:
         """The actuator constants: the task's ``pneumatic`` block updated by this rig's."""
@@ -272,7 +274,7 @@ def calibration_from_dict(data: Mapping[str, Any], name: str = "custom") -> Cali
     return Calibration(name, _pneumatic(data["pneumatic"]), _regulators(data["regulators"]),
                        _encoders(data["encoders"]), _sensing(data["sensing"]),
                        _limits(data["limits"]), _watchdog(data["watchdog"]), _run(data["run"]),
-                       quanser)
+                       quanser, auth_config(data["auth"]))
 
 
 def load_calibration(source: str | Path | Mapping[str, Any] | Calibration | None = None

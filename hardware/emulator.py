@@ -38,6 +38,7 @@ import numpy as np
 
 from octarm_gym.config import check_keys, load_yaml
 from octarm_gym.hardware.actuation import ActuationChain
+from octarm_gym.hardware.auth import AUTH_REASONS, load_key
 from octarm_gym.hardware.calibration import Calibration, load_calibration
 from octarm_gym.hardware.faults import FaultConfig, FaultInjector
 from octarm_gym.hardware.protocol import (
@@ -148,6 +149,7 @@ class RigSimulator:
         self.watchdog_expired = False
         self.echo = NO_COMMAND
         self._seq_filter = SequenceFilter()
+        self._session = 0  # the authenticated session of the last command applied
         self._last_cmd_i = 0
         self._wd_steps = max(1, int(np.ceil(cfg.bridge_watchdog_s / self.dt - 1e-9)))
         self._pending: list[tuple[int, Command]] = []
@@ -266,6 +268,9 @@ class RigSimulator:
             self.latched = True
 
     def _apply(self, cmd: Command) -> None:
+        if cmd.session != self._session:  # a new host: its sequence numbers start afresh
+            self._session = cmd.session
+            self._seq_filter.reset()
         if not self._seq_filter.accept(cmd.seq):
             self._sticky |= Status.BAD_COMMAND
             return
@@ -341,19 +346,25 @@ class Emulator:
     """A :class:`RigSimulator` served over ``udp`` or ``tcp`` on ``bind`` (``HOST:PORT``).
 
     ``lockstep_hz`` switches to lockstep mode with that control rate. :meth:`start` runs it
-    in a thread (:meth:`stop` ends it), :meth:`serve` in the calling thread.
+    in a thread (:meth:`stop` ends it), :meth:`serve` in the calling thread. It authenticates
+    as a bridge must (``PROTOCOL.md``) with ``key``, by default the rig key its calibration's
+    ``auth`` names; :attr:`dropped` counts the frames it refused.
     """
 
     def __init__(self, cfg: EmulatorConfig | None = None, bind: str = "127.0.0.1:0",
                  scheme: str = "udp", lockstep_hz: float | None = None,
                  initial_q: np.ndarray | None = None,
-                 calibration: Calibration | None = None) -> None:
+                 calibration: Calibration | None = None, key: bytes | None = None) -> None:
         self.cfg = cfg if cfg is not None else EmulatorConfig.load()
+        calibration = load_calibration(calibration if calibration is not None
+                                       else self.cfg.calibration)
+        if key is None:  # before the plant is built: a missing key stops at once
+            key = load_key(calibration.auth)
         self.rig = RigSimulator(self.cfg, calibration, initial_q)
         if lockstep_hz is not None and not lockstep_hz > 0:
             raise ValueError(f"lockstep rate must be > 0 Hz, got {lockstep_hz!r}")
         self.period = None if lockstep_hz is None else 1.0 / float(lockstep_hz)
-        self.server: Server = open_server(scheme, bind)
+        self.server: Server = open_server(scheme, bind, key)
         self.scheme = scheme
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -366,6 +377,12 @@ class Emulator:
     @property
     def address(self) -> tuple[str, int]:
         return self.server.address
+
+    @property
+    def dropped(self) -> dict[str, int]:
+        """Frames dropped by the authentication: ``auth`` (no valid tag: not the rig key),
+        ``replay`` (a sequence number already seen), ``session`` (another session's)."""
+        return {r: self.server.rejected[r] for r in AUTH_REASONS}
 
     @property
     def uri(self) -> str:

@@ -22,7 +22,10 @@ import enum
 import math
 import struct
 import zlib
+from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -91,6 +94,8 @@ class Command:
     mode: Mode
     voltages: np.ndarray
     flags: int = 0
+    # the bridge's number of the authenticated session it arrived in (not on the wire)
+    session: int = field(default=0, compare=False)
 
     def encode(self) -> bytes:
         v = np.asarray(self.voltages, dtype=np.float64).reshape(-1)
@@ -169,45 +174,60 @@ def decode_state(data: bytes) -> State:
 
 
 class StreamDecoder:
-    """Cuts packets of one kind out of a byte stream (TCP framing).
+    """Cuts fixed-size packets out of a byte stream (TCP framing).
 
-    ``feed(data)`` returns the packets completed so far (decoded) and the number of bytes
-    skipped as garbage; a corrupt frame is skipped one byte at a time until the next magic,
-    so one bad packet costs at most itself.
+    ``kind`` is ``"command"`` or ``"state"`` (the plain packets), or a mapping
+    ``magic -> size`` of several frame kinds with ``decode(frame)`` to check one (the
+    authenticated frames of :mod:`~octarm_gym.hardware.auth`). ``feed(data)`` returns what
+    ``decode`` made of the frames completed so far (``None`` results left out); a frame
+    ``decode`` rejects with a :class:`ProtocolError` is counted by reason in ``reasons`` and
+    skipped one byte at a time until the next magic, so one bad packet costs at most itself.
     """
 
-    def __init__(self, kind: str) -> None:
+    def __init__(self, kind: str | dict[bytes, int],
+                 decode: Callable[[bytes], Any] | None = None) -> None:
         if kind == "command":
-            self.size, self.magic, self._decode = COMMAND_SIZE, CMD_MAGIC, decode_command
+            self.sizes, self._decode = {CMD_MAGIC: COMMAND_SIZE}, decode_command
         elif kind == "state":
-            self.size, self.magic, self._decode = STATE_SIZE, STATE_MAGIC, decode_state
+            self.sizes, self._decode = {STATE_MAGIC: STATE_SIZE}, decode_state
+        elif isinstance(kind, dict) and decode is not None:
+            self.sizes, self._decode = dict(kind), decode
         else:
-            raise ValueError(f"kind must be 'command' or 'state', got {kind!r}")
+            raise ValueError(f"kind must be 'command', 'state' or magic -> size with a "
+                             f"decode, got {kind!r}")
+        self._keep = max(len(m) for m in self.sizes) - 1
         self._buf = bytearray()
         self.rejected = 0
+        self.reasons: Counter[str] = Counter()
+
+    def _next_magic(self) -> tuple[int, int]:
+        found = [(i, size) for m, size in self.sizes.items() if (i := self._buf.find(m)) >= 0]
+        return min(found) if found else (-1, 0)
 
     def feed(self, data: bytes) -> list:
         self._buf += data
         out = []
         while True:
-            i = self._buf.find(self.magic)
+            i, size = self._next_magic()
             if i < 0:  # keep a possible partial magic at the end
-                keep = len(self.magic) - 1
-                if len(self._buf) > keep:
-                    del self._buf[:len(self._buf) - keep]
+                if len(self._buf) > self._keep:
+                    del self._buf[:len(self._buf) - self._keep]
                 return out
             if i:
                 del self._buf[:i]
-            if len(self._buf) < self.size:
+            if len(self._buf) < size:
                 return out
-            frame = bytes(self._buf[:self.size])
+            frame = bytes(self._buf[:size])
             try:
-                out.append(self._decode(frame))
-            except ProtocolError:
+                item = self._decode(frame)
+            except ProtocolError as exc:
                 self.rejected += 1
+                self.reasons[exc.reason] += 1
                 del self._buf[:1]
                 continue
-            del self._buf[:self.size]
+            del self._buf[:size]
+            if item is not None:
+                out.append(item)
 
 
 class SequenceFilter:

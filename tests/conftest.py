@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
@@ -9,6 +11,10 @@ from octarm_gym.model.dynamics import PlanarPCC
 from octarm_gym.model.params import default_params
 
 _MISSING = object()
+# the rig key of the tests (the calibration's auth.key_env; subprocesses inherit it): a fixture
+# key, never a real rig's
+TEST_RIG_KEY = "6f637461726d2d746573742d6b65792d" * 2
+os.environ["OCTARM_RIG_KEY"] = TEST_RIG_KEY
 
 
 @pytest.fixture

@@ -1,5 +1,6 @@
 """The wire protocol: round trips, rejection of malformed packets (fuzzed), stream framing,
-sequence filtering, and the UDP/TCP transports over loopback."""
+sequence filtering, and the UDP/TCP transports over loopback (authenticated framing:
+tests/test_hardware_auth.py)."""
 
 from __future__ import annotations
 
@@ -167,8 +168,22 @@ def test_bind_parsing():
             parse_bind(bad)
 
 
+KEY = bytes(range(32))
+
+
+def _connect(server, client) -> None:
+    """The handshake with both ends in this thread (hang guard only)."""
+    deadline = time.monotonic() + 5.0
+    while not client.session.established and time.monotonic() < deadline:
+        client.hello()
+        server.poll(0.05)
+        client.poll(0.05)
+    assert client.session.established
+
+
 def _exchange(server, client, n: int = 5) -> list[State]:
     got = []
+    _connect(server, client)
     deadline = time.monotonic() + 5.0
     for i in range(n):
         client.send(_cmd(seq=i + 1))
@@ -186,8 +201,8 @@ def _exchange(server, client, n: int = 5) -> list[State]:
 
 
 def test_udp_loopback_round_trip_and_rejection():
-    server = UdpServer("127.0.0.1", 0)
-    client = open_transport(f"udp://127.0.0.1:{server.address[1]}")
+    server = UdpServer("127.0.0.1", 0, KEY)
+    client = open_transport(f"udp://127.0.0.1:{server.address[1]}", key=KEY)
     try:
         assert isinstance(client, UdpTransport)
         got = _exchange(server, client)
@@ -195,14 +210,15 @@ def test_udp_loopback_round_trip_and_rejection():
         time.sleep(0.05)
         client.poll(0.05)
         assert client.rejected["length"] >= 4  # the garbage datagrams, counted
+        assert server.rejected == {}
     finally:
         client.close()
         server.close()
 
 
 def test_tcp_loopback_round_trip_with_framing():
-    server = TcpServer("127.0.0.1", 0)
-    client = TcpTransport("127.0.0.1", server.address[1])
+    server = TcpServer("127.0.0.1", 0, KEY)
+    client = TcpTransport("127.0.0.1", server.address[1], KEY)
     try:
         got = _exchange(server, client)
         assert [s.echo_seq for s in got] == [1, 2, 3, 4, 5]

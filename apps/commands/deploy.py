@@ -145,6 +145,7 @@ def run(args: argparse.Namespace) -> int:
     from octarm_gym.apps.leaderboard.user_policies import policy_entry
     from octarm_gym.apps.run_dirs import reserve_run_dir, update_latest
     from octarm_gym.files import write_json
+    from octarm_gym.hardware.auth import load_key
     from octarm_gym.hardware.calibration import load_calibration
     from octarm_gym.hardware.env import OctArmEnv, PreflightError
     from octarm_gym.hardware.replay import plot_log
@@ -154,7 +155,7 @@ def run(args: argparse.Namespace) -> int:
     with user_input():
         if args.task not in TASK_IDS:
             raise UsageError(f"--task: unknown task {args.task!r}; valid ids are {list(TASK_IDS)}")
-        parse_uri(args.target)
+        scheme = parse_uri(args.target)[0]
         _positive("--duration", args.duration)
         _positive("--preflight", args.preflight if args.preflight else None)
         if args.rate is not None and not 0 < args.rate <= 1000:
@@ -163,6 +164,8 @@ def run(args: argparse.Namespace) -> int:
         if args.preflight is not None and args.preflight < 0:
             raise UsageError(f"--preflight must be >= 0, got {args.preflight}")
         cal = load_calibration(args.calibration)
+        if scheme != "quanser":  # the link is authenticated: the rig key must be there
+            load_key(cal.auth)
         overrides = _overrides(args.set)
         registry = default_registry()
         entry = policy_entry(args.policy, registry)

@@ -1,9 +1,11 @@
-"""``octarm hardware emulate --bind HOST:PORT`` and ``octarm hardware replay LOG``.
+"""``octarm hardware emulate --bind HOST:PORT``, ``octarm hardware replay LOG`` and
+``octarm hardware keygen --out FILE``.
 
 ``emulate`` serves the rig side of ``hardware/PROTOCOL.md`` from the simulator (pneumatic
 actuation, quantized encoders, latency, jitter, faults; ``configs/hardware/emulator.yaml``)
-until Ctrl-C or ``--duration``. ``replay`` plots a run log of ``octarm deploy`` and prints
-its summary.
+until Ctrl-C or ``--duration``, authenticating with the rig key its calibration's ``auth``
+names (or ``--key-file``). ``replay`` plots a run log of ``octarm deploy`` and prints its
+summary. ``keygen`` writes a new rig key file (mode 0600).
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from typing import Any
 from octarm_gym.apps.errors import UsageError, user_input
 
 NAME = "hardware"
-HELP = "the OctArm rig emulator and run-log replay"
+HELP = "the OctArm rig emulator, run-log replay and rig keys"
 
 log = logging.getLogger(__name__)
 
@@ -32,6 +34,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     em.add_argument("--config", metavar="YAML",
                     help="emulator config (default configs/hardware/emulator.yaml)")
     em.add_argument("--calibration", metavar="YAML", help="the emulated rig's calibration")
+    em.add_argument("--key-file", metavar="FILE",
+                    help="the rig key (default: the calibration's auth: key_env, key_file)")
     em.add_argument("--lockstep", type=int, metavar="HZ",
                     help="lockstep mode: one control period of HZ per command (deploy --lockstep)")
     em.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
@@ -53,6 +57,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         description="plot a run log and print its summary")
     rp.add_argument("log", metavar="LOG", help="a run.jsonl of octarm deploy")
     rp.add_argument("--out", metavar="PNG", help="the plot (default: LOG with .png)")
+    kg = sub.add_parser("keygen", help="write a new rig key file (mode 0600)",
+                        description="write a new random rig key (32 bytes, hex) to a new file of "
+                                    "mode 0600, for the calibration's auth.key_file or "
+                                    "auth.key_env")
+    kg.add_argument("--out", required=True, metavar="FILE", help="the key file (must not exist)")
 
 
 def _probability(option: str, value: float | None) -> None:
@@ -79,6 +88,7 @@ def _stuck(text: str) -> dict[str, Any]:
 
 
 def _emulate(args: argparse.Namespace) -> int:
+    from octarm_gym.hardware.auth import read_key_file
     from octarm_gym.hardware.emulator import Emulator, EmulatorConfig
     from octarm_gym.hardware.transport import parse_bind
 
@@ -107,7 +117,9 @@ def _emulate(args: argparse.Namespace) -> int:
         cfg = EmulatorConfig.load(args.config, calibration=args.calibration, initial=initial,
                                   trajectory=args.trajectory, latency_s=args.latency,
                                   jitter_s=args.jitter, faults=faults)
-        emu = Emulator(cfg, bind=args.bind, scheme=args.protocol, lockstep_hz=args.lockstep)
+        key = None if args.key_file is None else read_key_file(args.key_file)
+        emu = Emulator(cfg, bind=args.bind, scheme=args.protocol, lockstep_hz=args.lockstep,
+                       key=key)
     if args.realtime:
         from octarm_gym.hardware.clock import request_realtime
 
@@ -123,6 +135,20 @@ def _emulate(args: argparse.Namespace) -> int:
     rig = emu.rig
     print(f"served {emu.commands} commands, sent {emu.states_sent} states; rig time "
           f"{rig.t:.3f} s; faults {rig.faults.counts}; rejected {dict(emu.server.rejected)}")
+    dropped = emu.dropped
+    print(f"authentication: {emu.server.session.number} session(s); dropped "
+          f"{dropped['auth']} unauthenticated, {dropped['replay']} replayed, "
+          f"{dropped['session']} of another session")
+    return 0
+
+
+def _keygen(args: argparse.Namespace) -> int:
+    from octarm_gym.hardware.auth import write_key
+
+    with user_input():
+        path = write_key(args.out)
+    print(f"wrote a new rig key to {path} (mode 0600); name it in the calibration "
+          f"(auth.key_file: {path}) or export OCTARM_RIG_KEY=$(cat {path})")
     return 0
 
 
@@ -144,4 +170,6 @@ def _replay(args: argparse.Namespace) -> int:
 def run(args: argparse.Namespace) -> int:
     if args.action == "emulate":
         return _emulate(args)
+    if args.action == "keygen":
+        return _keygen(args)
     return _replay(args)

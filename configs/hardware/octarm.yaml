@@ -79,6 +79,15 @@ run:
   log_flush_s: 0.5         # the run log reaches the disk at least this often
   spin_s: 2.0e-4           # real-time loop: busy-wait the last spin_s of each period
 
+# Who may command the arm (hardware/PROTOCOL.md, "Authentication"): the udp:// and tcp://
+# links carry an HMAC tag under the rig's pre-shared key, read from the environment variable
+# key_env if it is set, else from key_file (mode 0600). The key itself never goes in a
+# calibration or the repository. Make one with `octarm hardware keygen --out FILE`; the bridge
+# (or `octarm hardware emulate`, which reads this same block) needs the same key.
+auth:
+  key_env: OCTARM_RIG_KEY
+  key_file: ~/.config/octarm/rig.key
+
 # The quanser transport (quanser://): the boards and channels the 9 regulators and encoders
 # are wired to, in the channel order above. The thesis rig used a Q8 and a Q2 board.
 quanser:
