@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import ast
 import copy
+import difflib
 import importlib
 import inspect
 import math
@@ -50,10 +51,11 @@ import yaml
 
 from octarm_gym.agents.residual import RESIDUAL_WRAPPER, ResidualSpec
 from octarm_gym.config import check_keys, config_path
+from octarm_gym.envs.tasks import BY_ID, TASK_SPECS
 
 __all__ = [
     "ALGOS", "OFF_POLICY", "RUN_DEFAULTS", "AgentConfig", "load_agent_config", "parse_agent_config",
-    "apply_overrides", "agent_config_names", "env_family",
+    "apply_overrides", "agent_config_names", "agent_config_name", "env_family",
 ]
 
 # algorithm name -> "module:Class" (stable-baselines3; continuous actions only)
@@ -118,10 +120,8 @@ RUN_TYPES: dict[str, tuple[type, ...]] = {
     "eval_episode_seconds": (int, float, type(None)), "log_interval": (int, type(None)),
     "tensorboard": (bool,), "description": (str,),
 }
-# env id -> task family (the vec env's cores carry it; repeated here to stay torch-free)
-ENV_FAMILIES = {"OctArm/ConfigTracking-v0": "tracking", "OctArm/SelfMotion-v0": "self_motion",
-                "OctArm/Teleop-v0": "teleop", "OctArm/Reach-v0": "reach"}
-ENV_FAMILIES["OctArm/SpatialTracking-v0"] = "spatial_tracking"  # issue 13
+# env id -> task family, from the task table (which imports no env: torch- and gym-free)
+ENV_FAMILIES = {spec.id: spec.family for spec in TASK_SPECS}
 
 
 def env_family(env_id: str) -> str:
@@ -370,9 +370,7 @@ class AgentConfig:
         if noise is not None:
             import numpy as np
 
-            from octarm_gym.agents.vec_env import CORES
-
-            n = CORES[self.env_id](1, self.env_kwargs).action_dim
+            n = BY_ID[self.env_id].load_core()(1, self.env_kwargs).action_dim
             cls = NormalActionNoise if noise == "normal" else OrnsteinUhlenbeckActionNoise
             out["action_noise"] = cls(np.zeros(n), float(self.hyperparams["noise_std"]) * np.ones(n))
         return out
@@ -394,6 +392,13 @@ class AgentConfig:
         keys = sorted(set(a) | set(b))
         return [k for k in keys if a.get(k) != b.get(k)
                 and not any(k == i or k.endswith("." + i) for i in ignore)]
+
+    def changes(self, other: AgentConfig) -> dict[str, tuple[Any, Any]]:
+        """``{key: (value here, value in other)}`` where the configs differ, keys spelled
+        as ``--set`` takes them (``n_timesteps``, ``octarm.eval_freq``)."""
+        a, b = _flatten(self.to_dict()), _flatten(other.to_dict())
+        return {k.removeprefix(f"{self.env_id}."): (a.get(k), b.get(k))
+                for k in self.differences(other)}
 
 
 def _flatten(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -632,12 +637,75 @@ def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str,
     return data
 
 
+def agent_config_name(path_or_name: str | Path) -> str:
+    """The name of an agent config: its file's stem, a run directory's name for the run's
+    ``config.yml`` (ValueError as :func:`load_agent_config` if there is no such config)."""
+    path = _resolve(path_or_name)
+    return path.parent.name if path.name == "config.yml" else path.stem
+
+
+def _override_keys(data: dict[str, Any], overrides: Sequence[str]) -> None:
+    """A ValueError blaming ``--set`` for a key the config does not have (with the nearest
+    valid key): the env block's keys, ``policy_kwargs.*``, ``normalize.*`` and
+    ``octarm.*``. Keys inside ``env_kwargs`` are the env's to check."""
+    run = data.get(RUN_SECTION)
+    algo = run.get("algo") if isinstance(run, Mapping) else None
+    env_ids = [k for k in data if k in ENV_FAMILIES]
+    for item in overrides:
+        key = item.partition("=")[0].strip()
+        parts = key.split(".")
+        if parts[0] == RUN_SECTION:
+            path, allowed, where = parts[1:2], set(RUN_DEFAULTS), RUN_SECTION
+        elif algo in ALGOS and len(env_ids) == 1:
+            allowed = set(ZOO_KEYS) | set(_algo_parameters(algo))
+            if algo not in OFF_POLICY:
+                allowed -= {"noise_type", "noise_std"}
+            path, where = parts[:1], env_ids[0]
+            if len(parts) > 1 and parts[0] == "policy_kwargs":
+                path, allowed = parts[1:2], set(_policy_parameters(algo))
+                where = f"{env_ids[0]}.policy_kwargs"
+            elif len(parts) > 1 and parts[0] == "normalize":
+                path, allowed = parts[1:2], set(NORMALIZE_KEYS)
+                where = f"{env_ids[0]}.normalize"
+        else:
+            continue  # the config's own error says what is wrong
+        if path and path[0] not in allowed:
+            near = difflib.get_close_matches(path[0], sorted(allowed), n=1)
+            hint = f"did you mean {near[0]}?" if near else f"allowed keys are {sorted(allowed)}"
+            raise ValueError(f"--set {key}: unknown key {path[0]!r} of {where}; {hint}")
+
+
+def _parse_with_overrides(data: dict[str, Any], overrides: Sequence[str], source: str,
+                          name: str) -> AgentConfig:
+    """Validate ``data`` with ``overrides`` applied; an error only the overrides cause names
+    the ``--set`` that causes it, not the file."""
+    _override_keys(apply_overrides(data, overrides), overrides)
+    try:
+        return parse_agent_config(apply_overrides(data, overrides), source=source, name=name)
+    except ValueError as exc:
+        error = exc
+    try:
+        parse_agent_config(data, source=source, name=name)
+    except ValueError:
+        raise error from None  # the file is invalid by itself: its own error
+    culprits = []
+    for i in range(len(overrides)):
+        try:
+            parse_agent_config(apply_overrides(data, [*overrides[:i], *overrides[i + 1:]]),
+                               source=source, name=name)
+            culprits.append(overrides[i])
+        except ValueError:
+            continue
+    text = str(error).removeprefix(f"{source}: ")
+    raise ValueError(f"--set {' --set '.join(culprits or overrides)}: {text}") from None
+
+
 def load_agent_config(path_or_name: str | Path, overrides: Sequence[str] = ()) -> AgentConfig:
     """Read, override (``key=value`` strings) and validate an agent config.
 
     ``path_or_name``: a YAML file, a packaged config's name (``ppo_tracking``), or a run
     directory (its ``config.yml``). Raises ValueError for a missing file, bad YAML (file,
-    line and column) or an invalid config.
+    line and column) or an invalid config; an error the overrides cause names the ``--set``.
     """
     path = _resolve(path_or_name)
     try:
@@ -649,7 +717,7 @@ def load_agent_config(path_or_name: str | Path, overrides: Sequence[str] = ()) -
     if not isinstance(data, dict):
         raise ValueError(f"{path}: expected a mapping at the top level, got "
                          f"{type(data).__name__}")
+    name = agent_config_name(path)
     if overrides:
-        data = apply_overrides(data, overrides)
-    name = path.parent.name if path.name == "config.yml" else path.stem
+        return _parse_with_overrides(data, list(overrides), str(path), name)
     return parse_agent_config(data, source=str(path), name=name)

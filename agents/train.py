@@ -79,8 +79,14 @@ def check_resumable(stored: AgentConfig, cfg: AgentConfig) -> None:
     ignore = [k.removeprefix("octarm.") for k in RESUME_MAY_CHANGE]
     diffs = stored.differences(cfg, ignore=ignore)
     if diffs:
-        raise ValueError(f"--resume: the config differs from the run's in {diffs}; a resumed "
-                         f"run may change only {list(RESUME_MAY_CHANGE)}")
+        raise ValueError(f"--resume: the config differs from the run's own (its config.yml) "
+                         f"in {diffs}; a resumed run may change only {list(RESUME_MAY_CHANGE)}")
+
+
+def _resume_record(stored: AgentConfig, cfg: AgentConfig, step: int) -> dict[str, Any]:
+    """What ``run.json`` keeps of one resume: the step, when, and the keys it changed."""
+    return {"from_step": step, "at": datetime.now(timezone.utc).isoformat(),
+            "changed": {k: {"from": a, "to": b} for k, (a, b) in stored.changes(cfg).items()}}
 
 
 class _EvalLog:
@@ -125,8 +131,10 @@ def train(cfg: AgentConfig, run_dir: str | Path, *, resume: bool = False,
     Args:
         cfg: a validated config (:func:`~octarm_gym.agents.config.load_agent_config`).
         run_dir: the run directory; a new run needs one without a run in it.
-        resume: continue the run in ``run_dir`` (its config must equal ``cfg`` up to
-            :data:`RESUME_MAY_CHANGE`).
+        resume: continue the run in ``run_dir``; ``cfg`` is the run's own saved config
+            (``config.yml``), changed at most in :data:`RESUME_MAY_CHANGE`. The changes are
+            written to ``config.yml`` and recorded in ``run.json`` (``resumes``: the step,
+            the time, each changed key's old and new value).
         evaluator: scores the policy every ``octarm.eval_freq`` steps and at the end
             (default: :func:`~octarm_gym.agents.callbacks.sb3_evaluator`).
         callbacks: extra SB3 callbacks, run after the built-in ones.
@@ -148,7 +156,8 @@ def train(cfg: AgentConfig, run_dir: str | Path, *, resume: bool = False,
     if resume:
         if not run.is_run():
             raise ValueError(f"--resume: {run.path} holds no run (no config.yml)")
-        check_resumable(load_agent_config(run.config), cfg)
+        stored = load_agent_config(run.config)
+        check_resumable(stored, cfg)
         run.clean_temporaries()
         start_ckpt = run.latest_checkpoint()
         if start_ckpt is None:
@@ -194,8 +203,12 @@ def train(cfg: AgentConfig, run_dir: str | Path, *, resume: bool = False,
         tb = run.tensorboard if cfg.run["tensorboard"] else None
         model.set_logger(make_logger(run.metrics, tb, until=start_step if resume else None))
         atomic_write_text(run.config, cfg.to_yaml())
+        if resume:  # the config it continues with is the run's own, changes recorded
+            info["resumes"] = [*info.get("resumes", []),
+                               _resume_record(stored, cfg, start_step)]
         info.update({
-            "status": "running", "config": cfg.name, "env_id": cfg.env_id, "algo": cfg.algo,
+            "status": "running", "config": info.get("config") or cfg.name,
+            "env_id": cfg.env_id, "algo": cfg.algo,
             "n_timesteps": cfg.n_timesteps, "steps": start_step, "interface": interface,
             "residual": None if cfg.residual is None else cfg.residual.to_dict(),
             "started": info.get("started") or datetime.now(timezone.utc).isoformat(),

@@ -14,16 +14,25 @@ then a seed group (:mod:`octarm_gym.apps.seed_groups`) with one run directory pe
 a ``summary.json``/``summary.md`` of the final evaluation metrics (mean and spread).
 
 ``--resume`` continues a run: ``--out`` (or CONFIG itself) is the run directory, or a root
-whose ``latest`` is; or a seed group, whose unfinished seeds continue. Ctrl-C stops at the
-next step and writes a checkpoint (exit 130); ``--resume`` then continues from it.
+whose ``latest`` is; or a seed group, whose unfinished seeds continue. A resumed run
+continues with its own saved config (``<run>/config.yml``), never CONFIG's current values;
+``--set`` on a resume may change only :data:`~octarm_gym.agents.train.RESUME_MAY_CHANGE`
+(the budget ``n_timesteps`` and the ``octarm`` block's bookkeeping), is written to the run's
+``config.yml`` and recorded in ``run.json`` (``resumes``); any other ``--set`` is refused.
+Ctrl-C stops at the next step and writes a checkpoint (exit 130); ``--resume`` then
+continues from it. A training that fails or is stopped before it starts removes the run
+folder it reserved (``latest`` goes back to the previous run).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import dataclasses
 import logging
 import os
 import shutil
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -55,13 +64,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", dest="overrides", action="append", default=[],
                         metavar="KEY=VALUE",
                         help="override a config value (YAML), e.g. n_timesteps=2e5, "
-                             "env_kwargs.trajectory=steps, octarm.eval_freq=0 (repeat --set for more)")
+                             "env_kwargs.trajectory=steps, octarm.eval_freq=0 (repeat --set for "
+                             "more); with --resume only n_timesteps and the octarm block's "
+                             "bookkeeping (checkpoint_freq, eval_freq, ...), written to the "
+                             "run's config.yml and recorded in its run.json; others are refused")
     parser.add_argument("--out", default=None, metavar="DIR",
                         help=f"root folder of the runs (default: {DEFAULT_ROOT}/<config>/); "
                              "with --resume or --force: the run directory (or seed group) itself")
     parser.add_argument("--resume", action="store_true",
                         help="continue the run in --out (or its 'latest') from its newest "
-                             "checkpoint; for a seed group, its unfinished seeds")
+                             "checkpoint with the run's own saved config (its config.yml, not "
+                             "CONFIG's); for a seed group, its unfinished seeds")
     parser.add_argument("--force", action="store_true",
                         help="train into --out itself instead of a new timestamped folder")
     seeds = parser.add_mutually_exclusive_group()
@@ -139,21 +152,94 @@ def _resume_dir(args: argparse.Namespace, name: str, group_ok: bool = False) -> 
     raise UsageError(f"--resume: no run found in {', '.join(map(str, candidates))} ({what})")
 
 
-def _config_source(args: argparse.Namespace) -> str:
-    """CONFIG, or with --resume of a seed group given as CONFIG, its first run's config."""
+def _run_config(run_dir: Path, overrides: list[str], name: str | None = None) -> Any:
+    """A run's own saved config (``config.yml``) with ``overrides``, named as its
+    ``run.json`` records (or ``name``)."""
+    from octarm_gym.agents.config import load_agent_config
+    from octarm_gym.agents.run_dir import RunDir
+
+    cfg = load_agent_config(RunDir(run_dir).config, overrides)
+    name = RunDir(run_dir).read_info().get("config") or name
+    return dataclasses.replace(cfg, name=name) if name else cfg
+
+
+def _resume_target(args: argparse.Namespace, overrides: list[str]
+                   ) -> tuple[Path, Path | None, Any]:
+    """``--resume``: the run (or seed group) to continue, the group (or None), and the
+    config it continues with: the (first) run's own, ``--set`` applied and checked."""
+    from octarm_gym.agents.config import agent_config_name, load_agent_config
+    from octarm_gym.agents.run_dir import RunDir
+    from octarm_gym.agents.train import check_resumable
     from octarm_gym.apps.seed_groups import group_runs, is_group
 
-    if args.resume and is_group(args.config):
-        runs = group_runs(args.config)
-        if runs:
-            return str(runs[0])
-    return args.config
+    given = Path(args.config)
+    found = _resume_dir(args, given.name if given.is_dir() else agent_config_name(given),
+                        group_ok=True)
+    group = found if is_group(found) else None
+    if group is None and args.seeds is not None:
+        raise UsageError(f"--resume --seeds: {found} is a single run, not a seed group")
+    runs = group_runs(group) if group is not None else [found]
+    if not runs:
+        if given.is_dir():
+            raise UsageError(f"--resume: the seed group {group} has no started training; "
+                             f"give its agent config as CONFIG")
+        return found, group, load_agent_config(args.config, overrides)
+    cfg = _run_config(runs[0], overrides)
+    check_resumable(load_agent_config(RunDir(runs[0]).config), cfg)
+    if not given.is_dir():
+        named = load_agent_config(args.config)
+        if (named.algo, named.env_id) != (cfg.algo, cfg.env_id):
+            raise UsageError(f"--resume: {found} is a run of {cfg.name} ({cfg.algo} on "
+                             f"{cfg.env_id}), not of {args.config} ({named.algo} on "
+                             f"{named.env_id})")
+    return found, group, cfg
+
+
+def resumes_from(run_dir: str | Path) -> str:
+    """The step a resume of ``run_dir`` starts from, as the banner says it."""
+    from octarm_gym.agents.run_dir import RunDir
+
+    last = RunDir(run_dir).latest_checkpoint()
+    return f"step {last[0]:,}" if last else "step 0 (no checkpoint yet)"
+
+
+def _resume_banner(cfg: Any, run_dir: Path) -> str:
+    from octarm_gym.agents.config import load_agent_config
+    from octarm_gym.agents.run_dir import RunDir
+
+    changed = load_agent_config(RunDir(run_dir).config).changes(cfg)
+    return (f"resuming {cfg.name} ({cfg.algo}, {cfg.env_id}) in {run_dir} from "
+            f"{resumes_from(run_dir)} to {cfg.n_timesteps:,} steps, with the run's own config"
+            + ("; --set " + ", ".join(f"{k}: {a!r} -> {b!r}" for k, (a, b) in changed.items())
+               if changed else ""))
+
+
+@contextlib.contextmanager
+def discard_unless_started(folder: Path) -> Iterator[None]:
+    """Remove ``folder`` (a run folder this command reserved) if an error or Ctrl-C ends the
+    command before any training in it wrote its ``config.yml``; ``latest`` then points
+    back at the previous run (or goes)."""
+    from octarm_gym.apps.run_dirs import LATEST, resolve_latest, update_latest
+
+    folder = Path(folder)
+    previous = resolve_latest(folder.parent)
+    try:
+        yield
+    except BaseException:
+        if not any(folder.rglob("config.yml")):
+            shutil.rmtree(folder, ignore_errors=True)
+            now = resolve_latest(folder.parent)
+            if now is not None and now.resolve() == folder.resolve():
+                if previous is not None and previous.is_dir():
+                    update_latest(previous)
+                else:
+                    (folder.parent / LATEST).unlink(missing_ok=True)
+        raise
 
 
 def run(args: argparse.Namespace, console: Any = None) -> int:
     from octarm_gym.agents.config import load_agent_config
     from octarm_gym.agents.run_dir import RunDir
-    from octarm_gym.agents.train import check_resumable
     from octarm_gym.apps.run_dirs import reserve_run_dir, update_latest
     from octarm_gym.apps.seed_groups import is_group
 
@@ -165,38 +251,40 @@ def run(args: argparse.Namespace, console: Any = None) -> int:
             overrides.append(f"octarm.seed={args.seed}")
         if args.workers is not None and args.workers < 1:
             raise UsageError(f"--workers must be >= 1, got {args.workers}")
-        cfg = load_agent_config(_config_source(args), overrides)
         group = None
         if args.resume:
-            found = _resume_dir(args, cfg.name, group_ok=True)
-            group = found if is_group(found) else None
-            if group is None and args.seeds is not None:
-                raise UsageError(f"--resume --seeds: {found} is a single run, not a seed group")
+            found, group, cfg = _resume_target(args, overrides)
+        else:
+            cfg = load_agent_config(args.config, overrides)
         seeds = args.seeds is not None or group is not None
         if not seeds and (args.backend != "process" or args.address is not None
                           or args.workers is not None):
             raise UsageError("--backend, --address and --workers apply to --seeds (a single "
                              "training runs in this process)")
     if seeds:  # checks its own input first, then trains (outside user_input: real errors)
-        return _run_seeds(args, cfg, group, console)
+        return _run_seeds(args, cfg, group, console, overrides)
     with user_input():
         check_config(cfg, args.leaderboard_config)
         if args.resume:
             run_dir = found
-            check_resumable(load_agent_config(RunDir(run_dir).config), cfg)
         else:
             out = Path(args.out) if args.out else Path(DEFAULT_ROOT) / cfg.name
             if args.force and (RunDir(out).is_run() or is_group(out)):
                 raise UsageError(f"--force --out {out}: holds a run already; --resume "
                                  f"continues it")
             run_dir = reserve_run_dir(out, force=args.force)
-    if not args.resume and not args.force:
-        update_latest(run_dir)  # the newest run, also while it trains (--resume finds it)
-    print(f"training {cfg.name} ({cfg.algo}, {cfg.env_id}, {cfg.n_timesteps:,} steps, "
-          f"{cfg.n_envs} envs) into {run_dir}", flush=True)
-    result = train_run(cfg, run_dir, resume=args.resume,
-                       leaderboard_config=args.leaderboard_config,
-                       progress=not args.no_progress, console=console)
+    fresh = not args.resume and not args.force
+    with discard_unless_started(run_dir) if fresh else contextlib.nullcontext():
+        if fresh:
+            update_latest(run_dir)  # the newest run, also while it trains (--resume finds it)
+        if args.resume:
+            print(_resume_banner(cfg, run_dir), flush=True)
+        else:
+            print(f"training {cfg.name} ({cfg.algo}, {cfg.env_id}, {cfg.n_timesteps:,} steps, "
+                  f"{cfg.n_envs} envs) into {run_dir}", flush=True)
+        result = train_run(cfg, run_dir, resume=args.resume,
+                           leaderboard_config=args.leaderboard_config,
+                           progress=not args.no_progress, console=console)
     ev = result.last_evaluation
     print(f"{result.status}: {result.steps:,} steps ({result.session_steps:,} in "
           f"{result.wall_seconds:.0f} s, {result.steps_per_second:,.0f} steps/s)"
@@ -279,7 +367,15 @@ def _seed_jobs(args: argparse.Namespace, cfg: Any, group: Path | None,
         out = Path(args.out) if args.out else Path(DEFAULT_ROOT) / cfg.name
         if args.force and (RunDir(out).is_run() or read_summary(out) is not None):
             raise ValueError(f"--force --out {out}: holds a run already; --resume continues it")
-    cfgs = {s: load_agent_config(cfg.source, [*overrides, f"octarm.seed={s}"]) for s in seeds}
+    cfgs = {}
+    for s in seeds:  # a started seed continues with its own config, a new one with the group's
+        run_dir = None if group is None else group / seed_dir_name(s)
+        if run_dir is not None and RunDir(run_dir).is_run():
+            cfgs[s] = _run_config(run_dir, overrides, cfg.name)
+            check_resumable(load_agent_config(RunDir(run_dir).config), cfgs[s])
+        else:
+            cfgs[s] = dataclasses.replace(
+                load_agent_config(cfg.source, [*overrides, f"octarm.seed={s}"]), name=cfg.name)
     check_config(cfgs[seeds[0]], lb)
     if group is None:
         group = reserve_run_dir(out, force=args.force)
@@ -289,7 +385,6 @@ def _seed_jobs(args: argparse.Namespace, cfg: Any, group: Path | None,
         run_dir = group / seed_dir_name(s)
         resume = RunDir(run_dir).is_run()
         if resume:
-            check_resumable(load_agent_config(RunDir(run_dir).config), cfgs[s])
             rec = run_record(run_dir)
             if rec["status"] == "finished" and rec["steps"] >= cfgs[s].n_timesteps:
                 done[s] = rec
@@ -322,18 +417,12 @@ def share_reference(cfg: Any, lb: str | None, group: Path, jobs: list[TrainJob],
             shutil.copyfile(group / REFERENCE, target)
 
 
-def _run_seeds(args: argparse.Namespace, cfg: Any, group: Path | None, console: Any) -> int:
+def _run_seeds(args: argparse.Namespace, cfg: Any, group: Path | None, console: Any,
+               overrides: list[str]) -> int:
     """``--seeds``: one training per seed on the backend, then the group's summary."""
-    import contextlib
-
-    from rich.console import Console
-
     from octarm_gym.apps.backends import backend_from_args
-    from octarm_gym.apps.progress import progress_bar
-    from octarm_gym.apps.run_dirs import update_latest
-    from octarm_gym.apps.seed_groups import read_summary, summarize_group, write_summary
+    from octarm_gym.apps.seed_groups import read_summary
 
-    overrides = list(args.overrides)
     with user_input():
         resumed = group is not None
         workers = args.workers
@@ -343,7 +432,23 @@ def _run_seeds(args: argparse.Namespace, cfg: Any, group: Path | None, console: 
         backend = backend_from_args(args, workers, graceful=True)
         group, seeds, jobs, records = _seed_jobs(args, cfg, group, overrides)
         name = (read_summary(group) or {}).get("config", cfg.name) if resumed else cfg.name
-        backend.start()  # a cluster that cannot be joined: before any training
+    fresh = not resumed and not args.force
+    with discard_unless_started(group) if fresh else contextlib.nullcontext():
+        with user_input():
+            backend.start()  # a cluster that cannot be joined: before any training
+        return _train_seeds(args, cfg, backend, group, name, seeds, jobs, records)
+
+
+def _train_seeds(args: argparse.Namespace, cfg: Any, backend: Any, group: Path, name: str,
+                 seeds: list[int], jobs: list[TrainJob], records: dict[int, Any]) -> int:
+    """Run a seed group's ``jobs`` on the started ``backend``; its summary, printed."""
+    from rich.console import Console
+
+    from octarm_gym.apps.progress import progress_bar
+    from octarm_gym.apps.run_dirs import update_latest
+    from octarm_gym.apps.seed_groups import summarize_group, write_summary
+
+    resumed = args.resume
     status = "finished"
     try:
         if not resumed and not args.force:
@@ -352,6 +457,10 @@ def _run_seeds(args: argparse.Namespace, cfg: Any, group: Path | None, console: 
         print(f"training {cfg.name} ({cfg.algo}, {cfg.env_id}, {cfg.n_timesteps:,} steps, "
               f"{cfg.n_envs} envs) with seeds {seeds} into {group}: {len(jobs)} training(s) "
               f"on {backend.describe()}", flush=True)
+        for job in jobs if resumed else ():
+            print(f"  seed {job.key}: " + (f"resuming from {resumes_from(job.run_dir)} with "
+                                           f"its own config" if job.resume else "starting"),
+                  flush=True)
         share_reference(jobs[0].cfg if jobs else cfg, jobs[0].leaderboard_config if jobs
                          else None, group, jobs)
         bar = progress_bar(not args.no_progress, Console(stderr=True))
