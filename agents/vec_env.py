@@ -17,19 +17,7 @@ from gymnasium.utils import seeding
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
 from octarm_gym.envs.core import TaskCore, row_info
-from octarm_gym.envs.reach import ReachCore
-from octarm_gym.envs.self_motion import SelfMotionCore
-from octarm_gym.envs.spatial_tracking import SpatialTrackingCore
-from octarm_gym.envs.teleop import TeleopCore
-from octarm_gym.envs.tracking import TrackingCore
-
-CORES: dict[str, type[TaskCore]] = {
-    TrackingCore.env_id: TrackingCore,
-    SelfMotionCore.env_id: SelfMotionCore,
-    TeleopCore.env_id: TeleopCore,
-    ReachCore.env_id: ReachCore,
-}
-CORES[SpatialTrackingCore.env_id] = SpatialTrackingCore  # issue 13
+from octarm_gym.envs.tasks import BY_ID
 
 
 class OctArmSB3VecEnv(VecEnv):
@@ -37,11 +25,11 @@ class OctArmSB3VecEnv(VecEnv):
 
     def __init__(self, env_id: str, n_envs: int = 1, seed: int | None = None,
                  **kwargs: Any) -> None:
-        if env_id not in CORES:
-            raise ValueError(f"env_id must be one of {sorted(CORES)}, got {env_id!r}")
+        if env_id not in BY_ID:
+            raise ValueError(f"env_id must be one of {sorted(BY_ID)}, got {env_id!r}")
         if kwargs.get("render_mode") not in (None, "rgb_array"):
             raise ValueError("render_mode must be None or 'rgb_array' for the SB3 vec env")
-        self._core = CORES[env_id](n_envs, kwargs)
+        self._core: TaskCore = BY_ID[env_id].load_core()(n_envs, kwargs)
         self._rngs: list[np.random.Generator | None] = [None] * self._core.B
         self._actions = np.zeros((self._core.B, self._core.action_dim))
         self._renderer = None
@@ -122,4 +110,4 @@ def make_sb3_vec_env(env_id: str, n_envs: int = 1, seed: int | None = None,
     return OctArmSB3VecEnv(env_id, n_envs, seed, **kwargs)
 
 
-__all__ = ["CORES", "OctArmSB3VecEnv", "make_sb3_vec_env"]
+__all__ = ["OctArmSB3VecEnv", "make_sb3_vec_env"]

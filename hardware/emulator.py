@@ -37,6 +37,7 @@ import gymnasium as gym
 import numpy as np
 
 from octarm_gym.config import check_keys, load_yaml
+from octarm_gym.envs.tasks import BY_FAMILY
 from octarm_gym.hardware.actuation import ActuationChain
 from octarm_gym.hardware.auth import AUTH_REASONS, load_key
 from octarm_gym.hardware.calibration import Calibration, load_calibration
@@ -62,7 +63,7 @@ _INT32 = (-(2 ** 31), 2 ** 31 - 1)
 class EmulatorConfig:
     """The entries of ``configs/hardware/emulator.yaml`` (documented there)."""
 
-    task: str = "OctArm/ConfigTracking-v0"
+    task: str = BY_FAMILY["tracking"].id
     calibration: Any = "octarm"
     plant_scale: dict[str, float] | None = None
     initial: Any = "rest"

@@ -33,6 +33,7 @@ import gymnasium as gym
 import numpy as np
 
 from octarm_gym import __version__
+from octarm_gym.envs.tasks import BY_FAMILY
 from octarm_gym.hardware.actuation import ActuationChain
 from octarm_gym.hardware.calibration import Calibration, load_calibration
 from octarm_gym.hardware.clock import RealClock, VirtualClock
@@ -107,7 +108,7 @@ class OctArmEnv(gym.Env):
 
     metadata = {"render_modes": []}
 
-    def __init__(self, task: str = "OctArm/ConfigTracking-v0",
+    def __init__(self, task: str = BY_FAMILY["tracking"].id,
                  transport: str | Transport = "udp://127.0.0.1:5005",
                  calibration: str | Path | Calibration | None = None,
                  control_hz: int | None = None, episode_seconds: float | None = None,

@@ -1,8 +1,11 @@
 """The layering of the package, checked over its import graph (every ``import`` statement,
 also the lazy ones inside functions): arrows only run downward.
 
-    utilities (octarm_gym.config, octarm_gym.files)
-      <- model <- envs <- baselines <- agents, hardware <- apps
+    utilities (octarm_gym.config, octarm_gym.files, octarm_gym.registration and the task
+    table octarm_gym.envs.tasks) <- model <- envs <- baselines <- agents, hardware <- apps
+
+And the packages above the envs meet other packages' objects only through public names: no
+``obj._private`` attribute and no ``from ... import _private`` across packages.
 """
 
 from __future__ import annotations
@@ -45,6 +48,10 @@ def layer_of(module: str) -> str | None:
     if parts[0] != "octarm_gym":
         return None
     if len(parts) == 1 or parts[1] in ("config", "files", "registration", "configs"):
+        return "util"
+    if module == "octarm_gym.envs.tasks":
+        # the task table: pure data the utility layer (registration) reads; ranked there, so
+        # the graph test keeps it free of any env, model or Gymnasium import
         return "util"
     if parts[1] in LAYERS:
         return parts[1]
@@ -138,9 +145,94 @@ def test_model_imports_without_gymnasium_or_sb3() -> None:
     assert out.stdout.split("\n")[:2] == ["True", "[]"]
 
 
-@pytest.mark.parametrize("name", ["stable_baselines3", "torch", "octarm_gym.envs"])
+@pytest.mark.parametrize("name", ["stable_baselines3", "torch", "octarm_gym.envs.core",
+                                  "octarm_gym.envs.base"])
 def test_importing_the_model_does_not_load(name: str) -> None:
     code = f"import sys, octarm_gym.model.dynamics; print({name!r} in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "False"
+
+
+def test_importing_the_model_loads_only_the_task_table_of_the_envs() -> None:
+    """``import octarm_gym`` registers the envs from the table; no env module comes along."""
+    code = ("import sys, octarm_gym.model.dynamics\n"
+            "print(sorted(m for m in sys.modules if m.startswith('octarm_gym.envs')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == str(["octarm_gym.envs", "octarm_gym.envs.tasks"])
+
+
+# ------------------------------------------------------------------ private names
+# the packages whose modules must reach other packages' objects through public names only
+PUBLIC_ONLY = ("hardware", "agents", "baselines", "apps")
+# (module, accessed expression) pairs allowed, each with its reason
+PRIVATE_ALLOWED = {
+    # stable-baselines3's policy forward without the numpy wrapping: the ONNX export traces it
+    ("octarm_gym.agents.export", "self.policy._predict"),
+    # an argparse dest the CLI sets on its own Namespace (apps/cli.py), not another's object
+    ("octarm_gym.apps.cli", "args._module"),
+    # the module's own class: a private check of the config object it just built
+    ("octarm_gym.apps.leaderboard.config", "cfg._check_episodes"),
+}
+
+
+def _package_of(module: str) -> str:
+    """``octarm_gym.apps.leaderboard.x`` -> ``octarm_gym.apps.leaderboard`` (a module's package)."""
+    return module.rsplit(".", 1)[0]
+
+
+def private_accesses(name: str, path: Path) -> list[str]:
+    """Private-name uses of ``name`` (source ``path``) that reach outside its own package:
+    ``x._attr`` on anything but ``self``/``cls`` or a module of its own package, and
+    ``from octarm_gym.<other package> import _x``. Dunders are public."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    own = _package_of(name)
+    same_package: set[str] = set()  # local names bound to modules of the own package
+    out: list[str] = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module and not node.level:
+            for a in node.names:
+                target = f"{node.module}.{a.name}"
+                if _package_of(target) == own or node.module == own:
+                    same_package.add(a.asname or a.name)
+                if a.name.startswith("_") and not a.name.startswith("__") \
+                        and node.module.startswith("octarm_gym") and node.module != own \
+                        and _package_of(node.module) != own:
+                    out.append(f"from {node.module} import {a.name}")
+    for node in ast.walk(tree):
+        if not (isinstance(node, ast.Attribute) and node.attr.startswith("_")
+                and not node.attr.startswith("__")):
+            continue
+        base = node.value
+        if isinstance(base, ast.Name) and (base.id in ("self", "cls") or base.id in same_package):
+            continue
+        out.append(ast.unparse(node))
+    return [x for x in out if (name, x) not in PRIVATE_ALLOWED]
+
+
+def test_no_private_names_across_packages() -> None:
+    bad = []
+    for name, path in sorted(package_modules().items()):
+        if layer_of(name) in PUBLIC_ONLY:
+            bad += [f"{name}: {x}" for x in private_accesses(name, path)]
+    assert not bad, "private names used across packages:\n" + "\n".join(bad)
+
+
+def test_the_allowlist_has_no_stale_entries() -> None:
+    modules = package_modules()
+    for name, expr in PRIVATE_ALLOWED:
+        src = modules[name].read_text()
+        assert expr in src, f"{name} no longer uses {expr}: drop it from PRIVATE_ALLOWED"
+
+
+def test_the_private_check_sees_the_mirror_pattern(tmp_path: Path) -> None:
+    """``env._core._observe(...)`` and a private import from the envs are caught; ``self._x``
+    and dunders are not."""
+    src = tmp_path / "task.py"
+    src.write_text("from octarm_gym.envs.core import _helper, row_info\n"
+                   "def f(env, self):\n"
+                   "    env._core._observe(None)\n    self._x = env.__class__\n")
+    found = private_accesses("octarm_gym.hardware.task", src)
+    assert sorted(found) == sorted(["from octarm_gym.envs.core import _helper",
+                                    "env._core._observe", "env._core"])

@@ -20,10 +20,11 @@ from pathlib import Path
 from typing import Any
 
 from octarm_gym.apps.errors import UsageError, user_input
+from octarm_gym.envs.tasks import RIG_IDS
 
 NAME = "deploy"
 HELP = "run a policy on the OctArm rig or its emulator (pre-flight, safety supervisor, log)"
-TASK_IDS = ("OctArm/ConfigTracking-v0", "OctArm/SelfMotion-v0", "OctArm/Teleop-v0")
+TASK_IDS = RIG_IDS  # the tasks the hardware layer runs (the task table's rig column)
 
 log = logging.getLogger(__name__)
 
@@ -116,9 +117,9 @@ def _policy_rate(entry: Any, spec: str) -> int | None:
     """The control rate a trained policy was trained at (None for other kinds)."""
     if entry.kind != "trained":
         return None
-    from octarm_gym.apps.leaderboard.user_policies import _interface_and_meta, resolve_run
+    from octarm_gym.apps.leaderboard.user_policies import interface_and_meta, resolve_run
 
-    interface = _interface_and_meta(resolve_run(spec))[0]
+    interface = interface_and_meta(resolve_run(spec))[0]
     return int(round(1.0 / float(interface["control_dt"])))
 
 

@@ -68,7 +68,7 @@ def _why_not(entry: Any, path: str, task: str, cfg: Any) -> str:
     from octarm_gym.apps.leaderboard import user_policies
 
     p = user_policies.resolve_run(path)
-    interface = user_policies._interface_and_meta(p)[0]
+    interface = user_policies.interface_and_meta(p)[0]
     tc = cfg.tasks[task]
     env = gym.make(tc.env_id, **{**tc.kwargs, "episode_seconds": cfg.episode_seconds})
     try:

@@ -59,6 +59,7 @@ from typing import Any
 import numpy as np
 
 from octarm_gym.envs.config import TASKS
+from octarm_gym.envs.tasks import TASK_SPECS
 
 
 @dataclass(frozen=True)
@@ -94,35 +95,13 @@ METRICS: dict[str, MetricInfo] = {
 
 COMMON_METRICS = ("return", "control_effort", "control_effort_normalized", "chattering",
                   "saturation_rate")
-TASK_METRICS: dict[str, tuple[str, ...]] = {
-    "tracking": ("rms_config_error", "max_config_error", "rms_length_error",
-                 "rms_curvature_error"),
-    "self_motion": ("rms_tip_drift", "max_tip_drift", "final_shape_error"),
-    "teleop": ("rms_e1", "rms_e2", "min_beta"),
-    "reach": ("rms_tip_error", "final_tip_error", "min_clearance"),
-}
-# the few metrics the tables show per task (besides return, failure rate and episodes)
-KEY_METRICS: dict[str, tuple[str, ...]] = {
-    "tracking": ("rms_config_error", "max_config_error", "control_effort_normalized",
-                 "chattering"),
-    "self_motion": ("rms_tip_drift", "final_shape_error", "control_effort_normalized",
-                    "chattering"),
-    "teleop": ("rms_e1", "rms_e2", "min_beta", "control_effort_normalized", "chattering"),
-    "reach": ("final_tip_error", "rms_tip_error", "min_clearance", "control_effort_normalized"),
-}
-# the per-step signal whose curve the report plots, and whose RMS is the task's main error
-ERROR_SIGNAL_LABEL = {
-    "tracking": "RMS configuration error [m, 1/m]",
-    "self_motion": "tip drift [m]",
-    "teleop": "||e2|| [m]",
-    "reach": "tip error [m]",
-}
-# OctArm/SpatialTracking-v0 (issue 13): the tracking metrics over its 9 components
-# (s, kx, ky per section: lengths every 3rd, the curvature-vector components the rest)
-TASK_METRICS["spatial_tracking"] = TASK_METRICS["tracking"]
-KEY_METRICS["spatial_tracking"] = KEY_METRICS["tracking"]
-ERROR_SIGNAL_LABEL["spatial_tracking"] = ERROR_SIGNAL_LABEL["tracking"]
-_DOFS_PER_SECTION = {"tracking": 2, "spatial_tracking": 3}
+# per task family, from the task table (envs/tasks.py): its own metrics, the few the tables
+# show (besides return, failure rate and episodes), the label of the per-step signal whose
+# curve the report plots and whose RMS is the task's main error, and the config_error layout
+TASK_METRICS: dict[str, tuple[str, ...]] = {s.family: s.metrics for s in TASK_SPECS}
+KEY_METRICS: dict[str, tuple[str, ...]] = {s.family: s.key_metrics for s in TASK_SPECS}
+ERROR_SIGNAL_LABEL: dict[str, str] = {s.family: s.error_label for s in TASK_SPECS}
+_DOFS_PER_SECTION = {s.family: s.dofs_per_section for s in TASK_SPECS if s.dofs_per_section}
 
 
 def _check_task(task: str) -> None:

@@ -87,7 +87,7 @@ def resolve_run(path: str | Path) -> Path:
     return p
 
 
-def _interface_and_meta(path: Path) -> tuple[dict[str, Any], dict[str, Any]]:
+def interface_and_meta(path: Path) -> tuple[dict[str, Any], dict[str, Any]]:
     if path.suffix == ".onnx":
         from octarm_gym.agents.onnx_policy import onnx_metadata
 
@@ -108,7 +108,7 @@ def _interface_and_meta(path: Path) -> tuple[dict[str, Any], dict[str, Any]]:
 def policy_interface(path: str | Path) -> dict[str, Any]:
     """The training env's interface (task, level, obs_dim, action_dim, obs_layout,
     control_dt) of a run directory, a folder of runs or an ``.onnx`` file."""
-    return _interface_and_meta(resolve_run(path))[0]
+    return interface_and_meta(resolve_run(path))[0]
 
 
 def fitting_tasks(interface: dict[str, Any], cfg: Any) -> tuple[str, ...]:
@@ -191,7 +191,7 @@ def trained_entry(path: str | Path, cfg: Any = None, name: str | None = None,
     """A ``kind: trained`` entry for a run directory or ``.onnx`` file; with a leaderboard
     config ``cfg``, restricted to its tasks that fit (``task_names``)."""
     p = resolve_run(path)
-    interface, meta = _interface_and_meta(p)
+    interface, meta = interface_and_meta(p)
     task_names = None if cfg is None else fitting_tasks(interface, cfg)
     label = name or _label(p)
     desc = ", ".join(f"{k} {v}" for k, v in meta.items() if v is not None)
