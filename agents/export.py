@@ -74,6 +74,11 @@ def policy_module(run_dir: str | Path, checkpoint: str = "latest") -> nn.Module:
     env = make_policy_env(cfg)
     try:
         trained = load_run_policy(run_dir, env, checkpoint=checkpoint, torch_threads=None)
+    except ValueError:
+        raise
+    except Exception as exc:  # a truncated or damaged file: say which run and checkpoint
+        raise ValueError(f"{run_dir}: cannot load checkpoint {checkpoint!r} "
+                         f"({type(exc).__name__}: {exc})") from None
     finally:
         env.close()
     module = _DeterministicPolicy(trained.model.policy, trained.normalizer)
@@ -98,16 +103,17 @@ def export_metadata(run_dir: str | Path, checkpoint: str = "latest") -> dict[str
 
 
 def export_policy(run_dir: str | Path, fmt: str = "onnx", out: str | Path | None = None,
-                  checkpoint: str = "latest") -> Path:
+                  checkpoint: str = "latest", module: nn.Module | None = None) -> Path:
     """Write the run's policy as ``fmt`` (``onnx`` | ``torchscript``) to ``out`` (default
-    ``<run>/policy.onnx`` or ``<run>/policy.pt``), atomically; returns the path."""
+    ``<run>/policy.onnx`` or ``<run>/policy.pt``), atomically; returns the path.
+    ``module``: the run's :func:`policy_module`, if already loaded."""
     if fmt not in FORMATS:
         raise ValueError(f"unknown export format {fmt!r}; valid ones are {list(FORMATS)}")
     run = RunDir(run_dir)
     if not run.is_run():
         raise ValueError(f"{run_dir}: not a run directory (no config.yml)")
     out = Path(out) if out is not None else run.path / f"policy{FORMATS[fmt]}"
-    module = policy_module(run_dir, checkpoint)
+    module = module if module is not None else policy_module(run_dir, checkpoint)
     meta = export_metadata(run_dir, checkpoint)
     example = torch.zeros((1, meta["interface"]["obs_dim"]), dtype=torch.float64)
     if fmt == "onnx":

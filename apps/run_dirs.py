@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 __all__ = ["STAMP_FORMAT", "LATEST", "add_output_arguments", "reserve_run_dir", "update_latest",
-           "resolve_latest"]
+           "resolve_latest", "check_output_file"]
 
 STAMP_FORMAT = "%Y-%m-%dT%H%M%S"
 LATEST = "latest"
@@ -52,6 +52,22 @@ def _check_writable(folder: Path, option: str) -> None:
             pass
     except OSError as exc:
         raise ValueError(f"{option} {folder}: cannot write there ({exc.strerror or exc})") from None
+
+
+def check_output_file(path: str | Path, option: str) -> Path:
+    """Check, before any work, that the file ``path`` can be written (its folder may still
+    be missing): not a folder, no parent that is a file, the nearest existing folder
+    writable. ValueError naming ``option`` and the path."""
+    path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"{option} {path}: is a folder; give a file name")
+    for parent in path.parents:
+        if parent.exists() or parent.is_symlink():
+            if not parent.is_dir():
+                raise ValueError(f"{option} {path}: {parent} exists and is not a folder")
+            _check_writable(parent, option)
+            break
+    return path
 
 
 def _mkdir(path: Path, option: str, exist_ok: bool) -> bool:

@@ -73,16 +73,18 @@ def check_export(run_dir: Path, path: Path, fmt: str, checkpoint: str,
 
 
 def run(args: argparse.Namespace, console: Any = None) -> int:
-    from octarm_gym.agents.export import export_policy
+    from octarm_gym.agents.export import FORMATS, export_policy, policy_module
     from octarm_gym.agents.run_dir import RunDir
+    from octarm_gym.apps.run_dirs import check_output_file
 
     with user_input():
         run_dir = Path(args.run)
         if not RunDir(run_dir).is_run():
             raise UsageError(f"{run_dir}: not a run directory of octarm train (no config.yml)")
         RunDir(run_dir).policy_files(args.checkpoint)  # an unknown checkpoint: now
-        if args.out is not None and Path(args.out).is_dir():
-            raise UsageError(f"--out {args.out}: is a folder; give a file name")
+        out = (Path(args.out) if args.out is not None
+               else run_dir / f"policy{FORMATS[args.format]}")
+        check_output_file(out, "--out")
         if args.format == "onnx":
             try:
                 import onnx  # noqa: F401
@@ -90,7 +92,8 @@ def run(args: argparse.Namespace, console: Any = None) -> int:
             except ImportError:
                 raise UsageError("ONNX export needs onnx and onnxruntime: pip install "
                                  "'octarm-gym[onnx]'") from None
-    path = export_policy(run_dir, args.format, args.out, args.checkpoint)
+        module = policy_module(run_dir, args.checkpoint)  # a damaged model file: now
+    path = export_policy(run_dir, args.format, out, args.checkpoint, module=module)
     diff = check_export(run_dir, path, args.format, args.checkpoint)
     status = "ok" if diff <= TOLERANCE else "MISMATCH"
     print(f"{path}: {args.format}, max |action - SB3 action| = {diff:.2g} on "
