@@ -69,12 +69,12 @@ class EmulatorConfig:
     initial: Any = "rest"
     trajectory: str | None = "thesis_exp"
     end_stops: bool = True
+    rearm_resets: bool = True
     rate_hz: float = 1000.0
     latency_s: float = 0.001
     jitter_s: float = 0.0005
     bridge_watchdog_s: float = 0.1
     faults: FaultConfig = field(default_factory=FaultConfig)
-    rearm_resets: bool = True
 
     @classmethod
     def load(cls, source: str | Path | Mapping[str, Any] | None = None,
@@ -133,6 +133,7 @@ class RigSimulator:
         self._rng = np.random.default_rng(cfg.faults.seed + 1)
         self.q_min, self.q_max = self.params.q_min, self.params.q_max
         q0 = self._initial_q(cfg, sim, initial_q)
+        self.q0 = q0.copy()
         self.q = q0[None, :].copy()
         self.qd = np.zeros_like(self.q)
         if cfg.initial == "rest" and initial_q is None:
@@ -141,12 +142,12 @@ class RigSimulator:
             tau = self.plant.elastic_forces(q0) + self.plant.gravity(q0)
             volts = self.reg.clamp(self.chain.voltages_for(q0, tau))
         self.outputs = volts
+        self.idle_outputs = volts.copy()  # restored by a re-arm (HOLD with ARM) after a vent
         self.p = self.chain.pressures(volts).reshape(1, -1, 3)
         self.i = 0
         self.mode = Mode.HOLD
         self.armed = False
         self.latched = False
-        self.q0 = q0.copy()
         self.watchdog_expired = False
         self.echo = NO_COMMAND
         self._seq_filter = SequenceFilter()
@@ -156,7 +157,6 @@ class RigSimulator:
         self._pending: list[tuple[int, Command]] = []
         self._sticky = Status.NONE
         self.state_seq = 0
-        self.idle_outputs = volts.copy()  # restored by a re-arm (HOLD with ARM) after a vent
         self.clamped_commands = 0  # RUN commands outside the bridge's voltage limits
         self.events: list[tuple[float, str]] = []
         # load the compiled kernels now, not at the first real-time sample
@@ -268,6 +268,19 @@ class RigSimulator:
         if latch:
             self.latched = True
 
+    def _restore_idle(self) -> None:
+        """A re-arm (HOLD with ARM) of a vented bridge: its idle outputs again; with
+        ``rearm_resets`` the operator has also put the limp arm back at its initial pose
+        (a vented arm lies on its end stops, outside the hard limits, and the emulated
+        swing back from there does not settle within seconds: a rig is reset by hand)."""
+        self.outputs = self.idle_outputs.copy()
+        self.mode = Mode.HOLD
+        if self.cfg.rearm_resets:
+            self.q = self.q0[None, :].copy()
+            self.qd = np.zeros_like(self.q)
+            self.p = self.chain.pressures(self.outputs).reshape(1, -1, 3)
+        self.events.append((self.t, "idle_restored"))
+
     def _apply(self, cmd: Command) -> None:
         if cmd.session != self._session:  # a new host: its sequence numbers start afresh
             self._session = cmd.session
@@ -284,20 +297,9 @@ class RigSimulator:
             if self.latched:
                 self.events.append((self.t, "rearmed"))
             self.latched = self.watchdog_expired = False
+            if cmd.mode == Mode.HOLD and self.mode in (Mode.VENT, Mode.ESTOP):
+                self._restore_idle()
         if self.latched:
-    def _restore_idle(self) -> None:
-        """A re-arm (HOLD with ARM) of a vented bridge: its idle outputs again; with
-        ``rearm_resets`` the operator has also put the limp arm back at its initial pose
-        (a vented arm lies on its end stops, outside the hard limits, and the emulated
-        swing back from there does not settle within seconds: a rig is reset by hand)."""
-        self.outputs = self.idle_outputs.copy()
-        self.mode = Mode.HOLD
-        if self.cfg.rearm_resets:
-            self.q = self.q0[None, :].copy()
-            self.qd = np.zeros_like(self.q)
-            self.p = self.chain.pressures(self.outputs).reshape(1, -1, 3)
-        self.events.append((self.t, "idle_restored"))
-
             return
         if cmd.mode == Mode.RUN:
             v = self.reg.clamp(np.asarray(cmd.voltages, float))
@@ -315,8 +317,6 @@ class RigSimulator:
             self._vent(latch=False)
         else:
             self.events.append((self.t, "estop"))
-            if cmd.mode == Mode.HOLD and self.mode in (Mode.VENT, Mode.ESTOP):
-                self._restore_idle()
             self.mode = Mode.ESTOP
             self._vent(latch=True)
 
@@ -427,6 +427,11 @@ class Emulator:
             rig.receive(cmd, t_c)
             rig.advance(t_c + self.period)
             self._send(rig.sample())
+
+    def handle_commands(self) -> None:
+        """Lockstep: handle the commands already received, without waiting (the
+        in-process link, :mod:`~octarm_gym.hardware.link`, calls it on every send)."""
+        self._lockstep_once(0.0)
 
     def _realtime_loop(self) -> None:
         rig = self.rig

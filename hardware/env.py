@@ -313,9 +313,9 @@ class OctArmEnv(gym.Env):
         held = self._last_state.applied if self._last_state is not None else \
             self.chain.bias_voltages
         self._fresh = False
-        tries = 0
         self._last_state = None
         first = (self._seq + 1) & U32  # this pre-flight's first command
+        tries = 0
         while True:
             self._send(Mode.HOLD, self.cal.regulators.clamp(held), self._now(), flags)
             self._wait_tick()
@@ -331,9 +331,9 @@ class OctArmEnv(gym.Env):
             ours = echo != NO_COMMAND and (echo - first) & U32 <= (self._seq - first) & U32
             if ours and not (st.status & (FAULT_STATUS | Status.VENTED)):
                 break
-            if self._now() >= limit or (self.clock.virtual and tries * self.lockstep_timeout
             if ours and not self.arm and st.status & (Status.LATCHED | Status.VENTED):
                 raise PreflightError(_vented_message(st.status))
+            if self._now() >= limit or (self.clock.virtual and tries * self.lockstep_timeout
                                         > self.cal.run.connect_timeout_s + 1.0):
                 if st is None:
                     raise PreflightError(f"pre-flight: no valid state from {self.transport.uri} "
@@ -469,7 +469,6 @@ class OctArmEnv(gym.Env):
         self.vent(reason, "shutdown")
 
 
-def _describe(exc: BaseException, where: str) -> str:
 def _vented_message(status: int) -> str:
     why = "latched: estop or its watchdog" if status & Status.LATCHED else \
         "vented, e.g. by the end of a previous run"
@@ -477,6 +476,7 @@ def _vented_message(status: int) -> str:
             f"its idle pressures; the arm must be back at its start pose)")
 
 
+def _describe(exc: BaseException, where: str) -> str:
     text = str(exc)
     return f"{type(exc).__name__} during {where}" + (f": {text}" if text else "")
 

@@ -16,7 +16,7 @@ from octarm_gym.hardware.calibration import load_calibration
 from octarm_gym.hardware.emulator import Emulator, EmulatorConfig
 from octarm_gym.hardware.env import OctArmEnv
 from octarm_gym.hardware.faults import LossyTransport
-from octarm_gym.hardware.transport import open_transport
+from octarm_gym.hardware.link import InProcessLink
 
 TASK = "OctArm/ConfigTracking-v0"
 RATE = 500
@@ -37,17 +37,18 @@ def thesis_start(rate: int = RATE) -> np.ndarray:
 @contextmanager
 def lockstep(faults: dict[str, Any] | None = None, initial_q: np.ndarray | None = None,
              host_loss: float = 0.0, log: Any = None, calibration: Any = None,
-             lockstep_timeout: float = 0.2, rate: int = RATE, **cfg: Any):
-    """A lockstep emulator (thread, loopback UDP) and a virtual-clock env on it."""
+             rate: int = RATE, task: str = TASK, **cfg: Any):
+    """A lockstep emulator on an in-process link (no sockets, threads or wall-clock
+    timeouts: the run does not depend on the machine's load) and a virtual-clock env on it."""
     config = EmulatorConfig.load(faults=faults or {}, **cfg)
     cal = load_calibration(calibration)
-    emu = Emulator(config, lockstep_hz=rate, initial_q=initial_q, calibration=cal).start()
-    transport = open_transport(emu.uri)
+    emu = Emulator(config, lockstep_hz=rate, initial_q=initial_q, calibration=cal)
+    transport: Any = InProcessLink(emu)
     if host_loss:
         transport = LossyTransport(transport, host_loss, seed=3)
-    env = OctArmEnv(TASK, transport=transport, calibration=cal, control_hz=rate,
-                    clock="virtual", trajectory="thesis_exp", log=log,
-                    lockstep_timeout=lockstep_timeout)
+    kwargs = {"trajectory": "thesis_exp"} if task == TASK else {}
+    env = OctArmEnv(task, transport=transport, calibration=cal, control_hz=rate,
+                    clock="virtual", log=log, **kwargs)
     try:
         yield emu, env
     finally:

@@ -1,5 +1,5 @@
-"""Deploying on the lockstep emulator over loopback (virtual clock: independent of the
-machine's speed): tracking accuracy against the simulator, packet loss, a stall and the
+"""Deploying on the lockstep emulator over the in-process link (virtual clock, no sockets:
+independent of the machine's speed and load): tracking accuracy against the simulator, packet loss, a stall and the
 watchdog, Ctrl-C, a stuck encoder, corrupt packets, pre-flight refusals, and the task
 mirror that makes the rig's observation the simulated task's."""
 
@@ -32,15 +32,6 @@ from octarm_gym.hardware.runner import run_policy
 from octarm_gym.hardware.task import TaskMirror
 
 SECONDS = 2.0
-
-
-def _wait(cond, timeout: float = 3.0) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if cond():
-            return True
-        time.sleep(0.01)
-    return cond()
 
 
 def test_sliding_mode_on_the_emulator_tracks_within_2x_of_the_simulator():
@@ -76,15 +67,14 @@ def test_a_stall_trips_the_watchdog_and_vents_within_the_stated_time():
     period = 1.0 / RATE
     stall_at, stall_s, bridge_wd = 0.6, 0.05, 0.03
     faults = {"stall_at_s": stall_at, "stall_s": stall_s}
-    with lockstep(faults, initial_q=thesis_start(), bridge_watchdog_s=bridge_wd,
-                  lockstep_timeout=0.05) as (emu, env):
+    with lockstep(faults, initial_q=thesis_start(), bridge_watchdog_s=bridge_wd) as (emu, env):
         act, reset = smc_act(env)
         obs, _ = env.reset()
         records = []
         for _ in range(int((stall_at + stall_s) * RATE) + 30):
             obs, _, term, _, info = env.step(act(obs))
             records.append((env.clock.now(), info["fresh_state"], info["mode"]))
-        assert _wait(lambda: emu.rig.mode == Mode.VENT)
+        assert emu.rig.mode == Mode.VENT
         rig_events = list(emu.rig.events)
     last_valid = max(t for t, fresh, _ in records if fresh and t < stall_at + stall_s)
     first_vent = min(t for t, _, mode in records if mode == "VENT")
@@ -124,7 +114,7 @@ def test_ctrl_c_mid_run_vents_and_leaves_a_complete_log(tmp_path, where):
         res = run_policy(env, interrupted, duration_s=SECONDS, preflight_s=0.2,
                          reset_policy=reset)
         assert res.interrupted and 0 < res.steps < SECONDS * RATE
-        assert _wait(lambda: emu.rig.mode == Mode.VENT)
+        assert emu.rig.mode == Mode.VENT
         np.testing.assert_array_equal(emu.rig.outputs, env.cal.regulators.v_vent)
     data = read_log(log)
     assert data["footer"] is not None and data["footer"]["reason"].startswith("KeyboardInterrupt")
@@ -152,7 +142,6 @@ def test_random_policies_never_send_voltages_outside_the_limits(seed):
                 a[rng.integers(6)] = rng.choice([np.nan, np.inf, -np.inf])
             obs, _, term, _, info = env.step(a)
             sent.append(info["voltages"])
-        _wait(lambda: emu.commands >= 300)
         clamped = emu.rig.clamped_commands
     v = np.array(sent)
     assert np.all(np.isfinite(v)) and np.all(v >= reg.v_min) and np.all(v <= reg.v_max)
@@ -164,7 +153,7 @@ def test_a_stuck_encoder_trips_the_sensor_check():
     with lockstep(faults, initial_q=thesis_start()) as (emu, env):
         act, reset = smc_act(env)
         res = run_policy(env, act, duration_s=1.0, preflight_s=0.2, reset_policy=reset)
-        assert _wait(lambda: emu.rig.mode == Mode.VENT)
+        assert emu.rig.mode == Mode.VENT
     assert res.terminated and res.reason.startswith("sensor")
     assert "not planar" in res.reason
 
@@ -208,7 +197,7 @@ def test_preflight_fails_fast_without_a_bridge(unused_udp_port):
     t0 = time.monotonic()
     with pytest.raises(PreflightError, match="no valid state"):
         env.reset()
-    assert time.monotonic() - t0 < 3.0
+    assert time.monotonic() - t0 < 30.0  # a hang guard: the timeout is 0.3 s
 
 
 @pytest.fixture

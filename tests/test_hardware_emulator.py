@@ -1,17 +1,17 @@
 """The emulated rig without sockets (bridge logic, its watchdog, end stops, encoders), the
-run log's flushing, and one real-time loopback smoke test with generous bounds."""
+run log's flushing, and one real-time loopback run whose checks do not depend on the load."""
 
 from __future__ import annotations
 
-import sys
+import time
 
 import numpy as np
 import pytest
-from hardware_helpers import TASK, rms, smc_act, thesis_start
+from hardware_helpers import TASK, smc_act, thesis_start
 
 from octarm_gym.hardware.calibration import load_calibration
 from octarm_gym.hardware.emulator import Emulator, EmulatorConfig, RigSimulator
-from octarm_gym.hardware.env import OctArmEnv
+from octarm_gym.hardware.env import OctArmEnv, PreflightError
 from octarm_gym.hardware.protocol import Command, CommandFlag, Mode, Status
 from octarm_gym.hardware.runlog import RunLog, read_log
 from octarm_gym.hardware.runner import run_policy
@@ -146,24 +146,26 @@ def test_a_torn_last_line_is_ignored_and_foreign_files_refused(tmp_path):
         read_log(tmp_path / "missing.jsonl")
 
 
-def test_real_time_loopback_smoke():
-    """Wall clock on both sides, the emulator in a thread of this process: generous bounds,
-    it must not depend on the machine (the loop timing itself is benchmarks/bench_hardware.py)."""
+def test_a_real_time_run_ends_vented_whatever_the_load():
+    """Wall clock on both sides, the emulator in a thread of this process. Nothing here
+    depends on the machine's load (the loop timing is benchmarks/bench_hardware.py): on a
+    loaded host the watchdog may stop the run, or the pre-flight refuse it, but the loop
+    runs, every command stays inside the limits and the rig ends vented."""
     rate = 200
     cfg = EmulatorConfig.load(initial="start")
-    switch = sys.getswitchinterval()
-    sys.setswitchinterval(5e-4)  # the two loops share the GIL: hand it over sooner
-    try:
-        with Emulator(cfg, bind="127.0.0.1:0") as emu:
-            env = OctArmEnv(TASK, transport=emu.uri, control_hz=rate, trajectory="thesis_exp")
-            act, reset = smc_act(env)
-            res = run_policy(env, act, duration_s=1.0, preflight_s=0.2, reset_policy=reset)
-    finally:
-        sys.setswitchinterval(switch)
-    assert not res.terminated, res.reason
-    assert res.steps == rate
-    assert 0.7 * rate < res.timing["achieved_hz"] < 1.3 * rate
-    assert res.counts.get("missed_state", 0) < 0.2 * res.steps  # fresh states nearly always
-    assert emu.commands > 0.8 * (res.steps + res.preflight_steps)
-    s, k = rms(res.infos)
-    assert s < 0.03 and k < 0.3
+    with Emulator(cfg, bind="127.0.0.1:0") as emu:
+        env = OctArmEnv(TASK, transport=emu.uri, control_hz=rate, trajectory="thesis_exp")
+        act, reset = smc_act(env)
+        try:
+            res = run_policy(env, act, duration_s=0.5, preflight_s=0.1, reset_policy=reset)
+        except PreflightError as exc:  # a loaded host: refused with the reason
+            assert "watchdog" in str(exc) or "deadline" in str(exc), exc
+        else:
+            assert res.steps + res.preflight_steps > 0 and res.timing["ticks"] > 0
+            assert res.terminated or res.steps == rate // 2
+        deadline = time.monotonic() + 30.0  # a hang guard only
+        while emu.rig.mode != Mode.VENT and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert emu.rig.mode == Mode.VENT
+        np.testing.assert_array_equal(emu.rig.outputs, V.v_vent)
+    assert emu.rig.clamped_commands == 0

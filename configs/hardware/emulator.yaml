@@ -11,6 +11,9 @@ plant_scale: null                # e.g. {mass: 1.2, ke: 1.2, kb: 1.2}: a plant u
 initial: rest
 trajectory: thesis_exp
 end_stops: true                  # the plant's q limits are mechanical stops (inelastic)
+# a re-arm (HOLD with ARM, `octarm deploy --arm`) of a vented bridge restores the idle outputs;
+# true: the emulated operator also puts the limp arm back at `initial` (as by hand on a rig)
+rearm_resets: true
 
 rate_hz: 1000                    # real-time mode: bridge sample rate (one state per sample)
 latency_s: 0.001                 # command latency (network + bridge), rounded to physics steps
@@ -29,6 +32,3 @@ faults:
   stuck_value_m: 0.3             # ... this length [m] ...
   stuck_at_s: 0.0                # ... from this rig time [s]
   seed: 0
-# a re-arm (HOLD with ARM, `octarm deploy --arm`) of a vented bridge restores the idle outputs;
-# true: the emulated operator also puts the limp arm back at `initial` (as by hand on a rig)
-rearm_resets: true
