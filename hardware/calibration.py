@@ -9,7 +9,7 @@ limits arrays ``(3, ...)``.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -162,6 +162,14 @@ class Calibration:
     run: RunConfig
     quanser: dict[str, Any]
     auth: AuthConfig  # where the rig key is (hardware/auth.py)
+    # baseline config overrides for this rig, applied by ``octarm deploy`` under ``--set``
+    policy_defaults: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def policy_overrides(self, name: str, overrides: Mapping[str, Any] | None = None
+                         ) -> dict[str, Any]:
+        """The config overrides of baseline ``name`` on this rig: ``policy_defaults`` for
+        it, updated by ``overrides`` (the user's ``--set``)."""
+        return {**self.policy_defaults.get(name, {}), **(overrides or {})}
 
     def pneumatic_block(self, task_block: Mapping[str, Any]) -> dict[str, Any]:
         """The actuator constants: the task's ``pneumatic`` block updated by this rig's."""
@@ -261,11 +269,22 @@ def _pneumatic(d: Any) -> dict[str, Any] | None:
     return dict(d)
 
 
+def _policy_defaults(d: Any) -> dict[str, dict[str, Any]]:
+    if d is None:
+        return {}
+    if not isinstance(d, Mapping) or not all(isinstance(v, Mapping) for v in d.values()):
+        raise ValueError(f"policy_defaults must map policy names to mappings of config "
+                         f"overrides, got {d!r}")
+    return {str(k): dict(v) for k, v in d.items()}
+
+
 def calibration_from_dict(data: Mapping[str, Any], name: str = "custom") -> Calibration:
     """A validated :class:`Calibration` from a mapping of the YAML's layout."""
     if not isinstance(data, Mapping):
         raise ValueError(f"a calibration must be a mapping, got {type(data).__name__}")
-    check_exact_keys(dict(data), _TOP, "calibration")
+    data = dict(data)
+    policy_defaults = _policy_defaults(data.pop("policy_defaults", None))
+    check_exact_keys(data, _TOP, "calibration")
     for key in _TOP - {"pneumatic"}:
         if not isinstance(data[key], Mapping):
             raise ValueError(f"calibration.{key} must be a mapping, got {data[key]!r}")
@@ -274,7 +293,7 @@ def calibration_from_dict(data: Mapping[str, Any], name: str = "custom") -> Cali
     return Calibration(name, _pneumatic(data["pneumatic"]), _regulators(data["regulators"]),
                        _encoders(data["encoders"]), _sensing(data["sensing"]),
                        _limits(data["limits"]), _watchdog(data["watchdog"]), _run(data["run"]),
-                       quanser, auth_config(data["auth"]))
+                       quanser, auth_config(data["auth"]), policy_defaults)
 
 
 def load_calibration(source: str | Path | Mapping[str, Any] | Calibration | None = None

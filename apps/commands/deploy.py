@@ -174,6 +174,10 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError("--set applies to baselines and module:callable policies, not to "
                              "trained runs")
         rate = args.rate or _policy_rate(entry, args.policy) or cal.run.control_hz
+        if entry.kind != "trained" and entry.name in cal.policy_defaults:
+            log.info("%s: the calibration's rig defaults %s (--set overrides them)",
+                     entry.name, cal.policy_defaults[entry.name])
+            overrides = cal.policy_overrides(entry.name, overrides)
         kwargs: dict[str, Any] = {}
         if args.trajectory is not None:
             kwargs["trajectory"] = args.trajectory

@@ -69,6 +69,17 @@ watchdog:
   bad_window: 50
   echo_lag_periods: 25
 
+# Baseline settings for this rig, applied by `octarm deploy` to the baseline's defaults
+# (a `--set` still overrides them). The sliding modes: the "auto" boundary layer with c = 1 is
+# the band one sampled switch moves r through, a one-period deadbeat loop with no delay
+# margin; the rig's delays (command latency, the velocity filter's lag, the pressure lag)
+# make it chatter against the slew limit and the tip section leaves the hard limits within
+# a second at 500 Hz (hardware/README.md, "Delay margin"). c = 3 keeps the margin; the pure
+# sgn law (boundary_layer null) cannot be sampled on a pneumatic rig at all.
+policy_defaults:
+  sliding_mode: {boundary_layer: auto, boundary_layer_factor: 3.0}
+  sliding_mode_boundary_layer: {boundary_layer_factor: 3.0}
+
 # Start-up and shut-down
 run:
   control_hz: 500          # default loop rate (thesis: 1 kHz); `octarm deploy --rate`
