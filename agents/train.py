@@ -198,8 +198,11 @@ def train(cfg: AgentConfig, run_dir: str | Path, *, resume: bool = False,
                 model.load_replay_buffer(start_ckpt[1] / REPLAY)
             model.set_random_seed(seed)
         else:
-            model = algo(cfg.hyperparams.get("policy", "MlpPolicy"), env, seed=cfg.seed,
-                         device=device, verbose=0, **cfg.algo_kwargs())
+            try:
+                model = algo(cfg.hyperparams.get("policy", "MlpPolicy"), env, seed=cfg.seed,
+                             device=device, verbose=0, **cfg.algo_kwargs())
+            except (AssertionError, ValueError, TypeError) as exc:  # SB3's own checks
+                raise ValueError(f"{cfg.algo} rejects the config: {exc}") from None
         tb = run.tensorboard if cfg.run["tensorboard"] else None
         model.set_logger(make_logger(run.metrics, tb, until=start_step if resume else None))
         atomic_write_text(run.config, cfg.to_yaml())

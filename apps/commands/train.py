@@ -38,7 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from octarm_gym.apps.backends import add_backend_arguments
-from octarm_gym.apps.errors import UsageError, user_input
+from octarm_gym.apps.errors import UsageError, describe, user_input
 
 NAME = "train"
 HELP = "train an agent from a config (stable-baselines3) into a run directory"
@@ -215,26 +215,37 @@ def _resume_banner(cfg: Any, run_dir: Path) -> str:
 
 
 @contextlib.contextmanager
-def discard_unless_started(folder: Path) -> Iterator[None]:
+def discard_unless_started(folder: Path, new_root: bool = False) -> Iterator[None]:
     """Remove ``folder`` (a run folder this command reserved) if an error or Ctrl-C ends the
     command before any training in it wrote its ``config.yml``; ``latest`` then points
-    back at the previous run (or goes)."""
+    back at the previous run (or goes), and a ``new_root`` left empty goes too. A
+    ValueError then is the user's input (one line), not a failure of the training."""
     from octarm_gym.apps.run_dirs import LATEST, resolve_latest, update_latest
 
     folder = Path(folder)
     previous = resolve_latest(folder.parent)
     try:
         yield
-    except BaseException:
-        if not any(folder.rglob("config.yml")):
-            shutil.rmtree(folder, ignore_errors=True)
-            now = resolve_latest(folder.parent)
-            if now is not None and now.resolve() == folder.resolve():
-                if previous is not None and previous.is_dir():
-                    update_latest(previous)
-                else:
-                    (folder.parent / LATEST).unlink(missing_ok=True)
+    except BaseException as exc:
+        if any(folder.rglob("config.yml")):
+            raise
+        shutil.rmtree(folder, ignore_errors=True)
+        now = resolve_latest(folder.parent)
+        if now is not None and now.resolve() == folder.resolve():
+            if previous is not None and previous.is_dir():
+                update_latest(previous)
+            else:
+                (folder.parent / LATEST).unlink(missing_ok=True)
+        if new_root and not any(folder.parent.iterdir()):
+            folder.parent.rmdir()
+        if isinstance(exc, ValueError) and not isinstance(exc, UsageError):
+            raise UsageError(describe(exc)) from None
         raise
+
+
+def _out_root(args: argparse.Namespace, cfg: Any) -> Path:
+    """``--out``, or the default root of CONFIG's runs."""
+    return Path(args.out) if args.out else Path(DEFAULT_ROOT) / cfg.name
 
 
 def run(args: argparse.Namespace, console: Any = None) -> int:
@@ -268,13 +279,14 @@ def run(args: argparse.Namespace, console: Any = None) -> int:
         if args.resume:
             run_dir = found
         else:
-            out = Path(args.out) if args.out else Path(DEFAULT_ROOT) / cfg.name
+            out = _out_root(args, cfg)
             if args.force and (RunDir(out).is_run() or is_group(out)):
                 raise UsageError(f"--force --out {out}: holds a run already; --resume "
                                  f"continues it")
+            new_root = not out.exists()
             run_dir = reserve_run_dir(out, force=args.force)
     fresh = not args.resume and not args.force
-    with discard_unless_started(run_dir) if fresh else contextlib.nullcontext():
+    with discard_unless_started(run_dir, new_root) if fresh else contextlib.nullcontext():
         if fresh:
             update_latest(run_dir)  # the newest run, also while it trains (--resume finds it)
         if args.resume:
@@ -364,7 +376,7 @@ def _seed_jobs(args: argparse.Namespace, cfg: Any, group: Path | None,
                              f"{seeds}")
     else:
         seeds = list(args.seeds)
-        out = Path(args.out) if args.out else Path(DEFAULT_ROOT) / cfg.name
+        out = _out_root(args, cfg)
         if args.force and (RunDir(out).is_run() or read_summary(out) is not None):
             raise ValueError(f"--force --out {out}: holds a run already; --resume continues it")
     cfgs = {}
@@ -430,10 +442,11 @@ def _run_seeds(args: argparse.Namespace, cfg: Any, group: Path | None, console: 
             n = len(args.seeds) if args.seeds else 1
             workers = max(1, min(n, os.cpu_count() or 1))
         backend = backend_from_args(args, workers, graceful=True)
+        new_root = not resumed and not _out_root(args, cfg).exists()
         group, seeds, jobs, records = _seed_jobs(args, cfg, group, overrides)
         name = (read_summary(group) or {}).get("config", cfg.name) if resumed else cfg.name
     fresh = not resumed and not args.force
-    with discard_unless_started(group) if fresh else contextlib.nullcontext():
+    with discard_unless_started(group, new_root) if fresh else contextlib.nullcontext():
         with user_input():
             backend.start()  # a cluster that cannot be joined: before any training
         return _train_seeds(args, cfg, backend, group, name, seeds, jobs, records)
