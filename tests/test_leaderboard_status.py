@@ -116,7 +116,9 @@ def test_a_raising_policy_is_an_error_row_not_an_arm_failure(tmp_path, user_modu
     assert [(e["status"], e["failed"], e["failure_reason"]) for e in eps] == [
         ("error", False, None)] * 3
     assert all("RuntimeError" in e["traceback"] for e in eps)
-    assert "|make_raising **ERROR**|tracking_sines|nominal|" in md
+    (md_row,) = [line for line in md.splitlines() if line.startswith("|make_raising")]
+    assert md_row.startswith("|make_raising **ERROR**|tracking_sines|nominal|")
+    assert md_row.endswith("|-|0 + 3 raised|")
     assert "- make_raising raised in 1 episode(s) (tracking_sines/nominal): " \
            "RuntimeError: boom [odd]" in md
     table = list(csv.DictReader(csv_lines))

@@ -237,8 +237,7 @@ def nonfinite_lines(rows: Sequence[dict[str, Any]]) -> list[str]:
             found.setdefault(r["policy"], []).append(r)
     return [f"{policy} sent NaN or infinite actions in {sum(r['nonfinite_actions'] for r in rs)}"
             f" of {sum(r['steps'] for r in rs)} steps "
-            f"({', '.join(_cell(r) for r in rs)}); the env applied NaN "
-            "as 0 and inf as the bound, so it scored as those actions"
+            f"({', '.join(_cell(r) for r in rs)}); the env applied NaN as 0, inf as the bound"
             for policy, rs in found.items()]
 
 
@@ -249,6 +248,7 @@ def _md_table(family: str, rows: Sequence[dict[str, Any]]) -> list[str]:
         cells = table_cells(r)
         if r.get("status") == "error":
             cells[0] = f"{cells[0]} **ERROR**"
+            cells[-1] = f"{cells[-1]} + {sum(r['errors'].values())} raised"
         lines.append("|" + "|".join(cells) + "|")
     return lines
 
@@ -617,7 +617,9 @@ def print_tables(plan: Plan, rows: Sequence[dict[str, Any]], console: Any) -> No
             table.add_row(r["scenario"] if r["scenario"] != last else "", rank,
                           r["policy"], ret_text,
                           *(_g3((m.get(k) or {}).get("mean")) for k in KEY_METRICS[family]),
-                          _g3(m["failure_rate"]["mean"]), str(r["episodes"]),
+                          _g3(m["failure_rate"]["mean"]),
+                          str(r["episodes"]) + (f"+{sum(r['errors'].values())} raised"
+                                                if r["rank"] is None else ""),
                           end_section=end)
             last = r["scenario"]
         console.print(table)
