@@ -134,9 +134,11 @@ def _host_report(env: OctArmEnv, n: int, threshold: float = 0.0) -> str:
 def run_policy(env: OctArmEnv, act: Callable[[np.ndarray], Any], duration_s: float | None = None,
                dry_run: bool = False, preflight_s: float | None = None,
                reset_policy: Callable[[], None] | None = None,
-               progress: Callable[[int, int], None] | None = None) -> DeployResult:
+               progress: Callable[[int, int], None] | None = None,
+               quiet: bool = True) -> DeployResult:
     """Pre-flight, then run ``act`` on ``env`` (see the module docstring); ``env`` is closed
-    (vented) on return. A Ctrl-C ends the run early (``interrupted``); other exceptions
+    (vented) on return. ``quiet``: a real-clock loop runs under :func:`quiet_interpreter`
+    (False only to measure what it buys). A Ctrl-C ends the run early (``interrupted``); other exceptions
     propagate after the vent."""
     result = DeployResult()
     n_pre = int(round((env.cal.run.preflight_s if preflight_s is None else preflight_s)
@@ -146,7 +148,7 @@ def run_policy(env: OctArmEnv, act: Callable[[np.ndarray], Any], duration_s: flo
     reason = "completed"
     every = max(1, env.control_hz // PROGRESS_HZ)
     try:
-        with quiet_interpreter(not env.clock.virtual):
+        with quiet_interpreter(quiet and not env.clock.virtual):
             reason = _run(env, act, result, n_pre, n_run, dry_run, reset_policy, progress,
                           every)
     except KeyboardInterrupt:

@@ -71,11 +71,12 @@ watchdog:
 
 # Baseline settings for this rig, applied by `octarm deploy` to the baseline's defaults
 # (a `--set` still overrides them). The sliding modes: the "auto" boundary layer with c = 1 is
-# the band one sampled switch moves r through, a one-period deadbeat loop with no delay
-# margin; the rig's delays (command latency, the velocity filter's lag, the pressure lag)
-# make it chatter against the slew limit and the tip section leaves the hard limits within
-# a second at 500 Hz (hardware/README.md, "Delay margin"). c = 3 keeps the margin; the pure
-# sgn law (boundary_layer null) cannot be sampled on a pneumatic rig at all.
+# the band one sampled switch moves r through, a one-period deadbeat loop; its commands swing
+# by volts from one period to the next, which regulators.slew_rate (the supervisor's rate
+# limit) turns into a lagging ramp, and the tip section leaves the hard limits within 1.4 s
+# at 500 Hz. Not the encoder quantization nor the latency: with 1 um counts or no latency it
+# still trips; with the slew limit lifted it runs (hardware/README.md, "Delay margin"). c = 3
+# asks for changes the slew limit passes; the pure sgn law (boundary_layer null) never does.
 policy_defaults:
   sliding_mode: {boundary_layer: auto, boundary_layer_factor: 3.0}
   sliding_mode_boundary_layer: {boundary_layer_factor: 3.0}
