@@ -112,6 +112,28 @@ class Transport:
     def close(self) -> None:  # pragma: no cover - interface
         raise NotImplementedError
 
+    def _decode(self, packets: list[bytes],
+                parse: Callable[[bytes], State | None] = decode_state) -> tuple[list[State], int]:
+        """The states ``parse`` finds in ``packets`` (plain packets by default, e.g. of an
+        in-process link) and the number rejected, counted by reason."""
+        out, bad = [], 0
+        for data in packets:
+            try:
+                state = parse(data)
+            except ProtocolError as exc:
+                self.rejected[exc.reason] += 1
+                bad += 1
+                continue
+            if state is not None:
+                out.append(state)
+        self.received += len(out)
+        return out, bad
+
+
+def _wait(sock: socket.socket, timeout: float) -> bool:
+    r, _, _ = select.select([sock], [], [], max(0.0, timeout))
+    return bool(r)
+
 
 class _AuthenticatedTransport(Transport):
     """A host transport whose packets travel in authenticated frames of one session.
@@ -168,25 +190,6 @@ class _AuthenticatedTransport(Transport):
         if self._send_frame(self.session.seal(cmd.encode())):
             self.sent += 1
 
-    def _decode(self, frames: list[bytes]) -> tuple[list[State], int]:
-        out, bad = [], 0
-        for data in frames:
-            try:
-                state = self._frame(data)
-            except ProtocolError as exc:
-                self.rejected[exc.reason] += 1
-                bad += 1
-                continue
-            if state is not None:
-                out.append(state)
-        self.received += len(out)
-        return out, bad
-
-
-def _wait(sock: socket.socket, timeout: float) -> bool:
-    r, _, _ = select.select([sock], [], [], max(0.0, timeout))
-    return bool(r)
-
 
 class UdpTransport(_AuthenticatedTransport):
     """``udp://host:port``: datagrams to the bridge, states back to our ephemeral port."""
@@ -218,7 +221,7 @@ class UdpTransport(_AuthenticatedTransport):
                 break
             except ConnectionRefusedError:  # ICMP port unreachable from an earlier send
                 continue
-        return self._decode(packets)
+        return self._decode(packets, self._frame)
 
     def close(self) -> None:
         self.sock.close()
@@ -276,8 +279,10 @@ class TcpTransport(_AuthenticatedTransport):
 
 def open_transport(uri: str, calibration: Any = None, connect_timeout: float = 2.0,
                    key: bytes | None = None) -> Transport:
-    """The host-side transport for ``uri`` (see the module docstring), its HELLO sent.
-    ``key``: the rig key (default: the calibration's ``auth``)."""
+    """The host-side transport for ``uri`` (see the module docstring), its session agreed
+    with the bridge if it answers within ``connect_timeout`` (if not, the transport keeps
+    trying and the pre-flight reports the silence). ``key``: the rig key (default: the
+    calibration's ``auth``)."""
     scheme, host, port = parse_uri(uri)
     if scheme == "quanser":
         from octarm_gym.hardware.quanser import QuanserTransport
@@ -287,7 +292,7 @@ def open_transport(uri: str, calibration: Any = None, connect_timeout: float = 2
         key = load_key(load_calibration(calibration).auth)
     link = UdpTransport(host, port, key) if scheme == "udp" else \
         TcpTransport(host, port, key, connect_timeout)
-    link.hello()
+    link.handshake(connect_timeout)
     return link
 
 
@@ -298,18 +303,20 @@ class Server:
     ``poll`` returns the commands of authentic frames (each with the number of its session
     in ``Command.session``) and the number of malformed packets among them; frames dropped
     by the authentication (``AUTH_REASONS``) are only counted in ``rejected``: a sender
-    without the key must not change anything the bridge does or reports."""
+    without the key must not change anything the bridge does or reports. ``key`` None: a
+    link without frames (in-process, no network), whose ``send`` takes plain packets."""
 
-    def __init__(self, key: bytes) -> None:
+    def __init__(self, key: bytes | None = None) -> None:
         self.rejected: Counter[str] = Counter()
         self.address: tuple[str, int] = ("", 0)
-        self.session = BridgeSession(key)
+        self.session = BridgeSession(key) if key is not None else None
 
     def _frame(self, frame: bytes, reply: Callable[[bytes], None]) -> tuple[Command | None, bool]:
         """``(command or None for a HELLO, new session)`` of one frame, else ProtocolError."""
         if frame[:4] == HELLO_MAGIC:
             reply(self.session.hello(frame))
             return None, False
+        assert self.session is not None
         payload, new = self.session.open(frame)
         return dataclasses.replace(decode_command(payload), session=self.session.number), new
 
@@ -320,7 +327,7 @@ class Server:
         return int(exc.reason not in AUTH_REASONS)
 
     def _seal(self, data: bytes) -> bytes | None:
-        return self.session.seal(data)
+        return data if self.session is None else self.session.seal(data)
 
     def poll(self, timeout: float) -> tuple[list[Command], int]:  # pragma: no cover
         raise NotImplementedError
