@@ -130,6 +130,9 @@ class ProcessBackend(Backend):
     @staticmethod
     def _pool(fn: Callable[[Any], Any], items: Sequence[Any], workers: int,
               graceful: bool) -> Iterator[Outcome]:
+        from octarm_gym.model.kernel_cache import announce_if_cold
+
+        announce_if_cold()  # the workers compile: say so here, once
         ctx = multiprocessing.get_context("spawn")  # no fork of a process with threads
         pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
         finished_all = False

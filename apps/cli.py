@@ -49,6 +49,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "deploy": ("octarm_gym.apps.commands.deploy",
                "run a policy on the OctArm rig or its emulator (pre-flight, safety, run log)"),
     "hardware": ("octarm_gym.apps.commands.hardware", "the OctArm rig emulator and run-log replay"),
+    "identify": ("octarm_gym.apps.commands.identify",
+                 "fit the arm's masses, stiffnesses, damping, regulator gains and lag to run logs"),
 }
 
 
@@ -85,15 +87,19 @@ def build_parser() -> argparse.ArgumentParser:
     for name, (module, help_text) in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
         p.set_defaults(_module=module)
-        try:
-            mod = importlib.import_module(module)
-        except ModuleNotFoundError as exc:  # a command still being built
-            if exc.name != module:
-                raise
-            p.set_defaults(_missing=True)
-            continue
-        mod.add_arguments(p)
+        importlib.import_module(module).add_arguments(p)
     return parser
+
+
+COMPILE_NOTICE = "compiling the model kernels, once (about a minute)"
+
+
+def _say_when_compiling() -> None:
+    """One line on stderr when the first model kernel compiles (a cold numba cache: a fresh
+    clone or a new ``NUMBA_CACHE_DIR``), so a first run is not minutes of silence."""
+    from octarm_gym.model.kernel_cache import on_first_compile
+
+    on_first_compile(lambda: print(COMPILE_NOTICE, file=sys.stderr, flush=True))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -109,9 +115,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 0
+    _say_when_compiling()
     try:
-        if getattr(args, "_missing", False):
-            raise UsageError(f"command {args.command!r} is not available in this build")
         mod = importlib.import_module(args._module)
         return int(mod.run(args) or 0)
     except UsageError as exc:

@@ -72,15 +72,6 @@ def stumpff(x: float) -> tuple[float, float, float, float, float, float, float]:
     return c0, c1, c2, c3, c4, c5, c6
 
 
-@njit(cache=True)
-def stumpff_batch(x: np.ndarray, out: np.ndarray) -> None:
-    """:func:`stumpff` of every ``x[p]`` into ``out[:, p]`` (``(7, P)``), for tests."""
-    for p in range(x.shape[0]):
-        c = stumpff(x[p])
-        for j in range(7):
-            out[j, p] = c[j]
-
-
 @njit(cache=True, inline="always")
 def local_section(s: float, kx: float, ky: float, sd: float, kxd: float, kyd: float, u: float,
                   d: np.ndarray, Dd: np.ndarray, Ddd: np.ndarray, w: np.ndarray, wd: np.ndarray,

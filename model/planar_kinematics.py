@@ -121,15 +121,8 @@ def planar_backbone(q: np.ndarray, points_per_section: int = 20, base: str = "up
     return np.concatenate([origin, pos], axis=-2)
 
 
-def planar_tip_angle(q: np.ndarray) -> np.ndarray:
-    """Angle of the tip tangent from +Z toward +X, ``sum_i k_i s_i``, ``(...)``."""
-    _n_sections(q)
-    q = np.asarray(q, dtype=float)
-    return np.sum(q[..., 0::2] * q[..., 1::2], axis=-1)
-
-
 __all__ = [
     "BASES", "planar_points", "planar_section_tips", "planar_tip", "planar_tip_terms",
     "planar_jacobian",
-    "planar_jacobian_dot", "planar_backbone", "planar_tip_angle",
+    "planar_jacobian_dot", "planar_backbone",
 ]

@@ -59,25 +59,6 @@ def to_thesis(x: np.ndarray) -> np.ndarray:
     return from_curvature_vector(*_split3(x, "x"), absolute=True)
 
 
-def thesis_velocity_jacobian(q: np.ndarray) -> np.ndarray:
-    """``d x / d q`` ``(..., 3n, 3n)`` at thesis coordinates ``q``: model velocities are
-    ``xd = J qd``, thesis generalized forces are ``tau_q = J^T tau_x`` (virtual work). ``J`` is
-    singular where a section is straight (``k_i = 0``), as the thesis coordinates are."""
-    s, k, phi = _split3(q, "q")
-    Phi = np.cumsum(phi, axis=-1)
-    c, sn = np.cos(Phi), np.sin(Phi)
-    n = s.shape[-1]
-    J = np.zeros(s.shape[:-1] + (3 * n, 3 * n))
-    for i in range(n):
-        J[..., 3 * i, 3 * i] = 1.0
-        J[..., 3 * i + 1, 3 * i + 1] = c[..., i]
-        J[..., 3 * i + 2, 3 * i + 1] = sn[..., i]
-        for j in range(i + 1):  # dPhi_i / dphi_j = 1
-            J[..., 3 * i + 1, 3 * j + 2] = -k[..., i] * sn[..., i]
-            J[..., 3 * i + 2, 3 * j + 2] = k[..., i] * c[..., i]
-    return J
-
-
 def rotate_about_base(x: np.ndarray, angle: float | np.ndarray) -> np.ndarray:
     """The whole arm rotated by ``angle`` about the base axis Z: every curvature vector (and
     every curvature rate, if ``x`` is a velocity) turned by ``angle``; thesis: ``phi_1 += angle``."""

@@ -16,7 +16,6 @@ from octarm_gym.model.spatial_dynamics import (
     SpatialPCC,
     from_thesis,
     rotate_about_base,
-    thesis_velocity_jacobian,
     to_thesis,
 )
 from octarm_gym.model.spatial_kinematics import spatial_backbone, spatial_tip
@@ -60,9 +59,8 @@ def sarm_rot(params):
 # ------------------------------------------------------------------ structure
 def test_stumpff_functions_match_their_closed_forms():
     x = np.array([0.0, 1e-12, 1e-4, 0.3, 3.99999, 4.0, 4.00001, 9.0, 30.0])
-    out = np.empty((7, x.size))
-    S.stumpff_batch(x, out)
-    for xi, c in zip(x, out.T, strict=True):
+    for xi in x:
+        c = np.array(S.stumpff(xi))
         a = math.sqrt(xi)
         exact = [sum((-xi) ** m / math.factorial(2 * m + j) for m in range(40)) for j in range(7)]
         if xi > 1:  # the series in float is inaccurate there; closed forms instead
@@ -366,11 +364,6 @@ def test_conversions_round_trip_and_keep_the_shape(sarm, params):
     q_any[:, 1::3] *= rng.choice([-1, 1], size=(20, 3))
     q_any[:, 2::3] += rng.choice([-2, 0, 2], size=(20, 3)) * np.pi
     np.testing.assert_allclose(spatial_tip(to_thesis(from_thesis(q_any))), spatial_tip(q_any), atol=1e-13)
-    # velocities: xd = J qd, and tau_q = J^T tau_x by virtual work
-    for qi in q[1:4]:
-        qd = rng.normal(size=9)
-        J = thesis_velocity_jacobian(qi)
-        np.testing.assert_allclose(J @ qd, fd(from_thesis, qi, qd), atol=1e-8)
 
 
 # ------------------------------------------------------------------ batching, errors

@@ -26,7 +26,7 @@ from typing import Any
 from octarm_gym.apps.leaderboard.policies import PolicyEntry, PolicyRegistry
 
 __all__ = ["trained_entry", "callable_entry", "policy_entry", "fitting_tasks",
-           "resolve_run", "add_entries", "expand_runs", "policy_interface", "make_trained",
+           "resolve_run", "add_entries", "expand_runs", "make_trained",
            "make_from_callable"]
 
 _CALLABLE = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_][\w.]*$")
@@ -103,12 +103,6 @@ def interface_and_meta(path: Path) -> tuple[dict[str, Any], dict[str, Any]]:
             raise ValueError(f"--runs {path}: the run has no checkpoint yet")
     return run_interface(path), {"algo": info.get("algo"), "config": info.get("config"),
                                  "steps": info.get("steps"), "status": info.get("status")}
-
-
-def policy_interface(path: str | Path) -> dict[str, Any]:
-    """The training env's interface (task, level, obs_dim, action_dim, obs_layout,
-    control_dt) of a run directory, a folder of runs or an ``.onnx`` file."""
-    return interface_and_meta(resolve_run(path))[0]
 
 
 def fitting_tasks(interface: dict[str, Any], cfg: Any) -> tuple[str, ...]:
