@@ -1,4 +1,4 @@
-"""Speed of the planar 3-section PCC model, the issue-10 table (numbers, not pass/fail).
+"""Speed of the planar 3-section PCC model, the README's speed table (numbers, not pass/fail).
 
 Runs the same measurements, in one process, on the Gauss-Legendre quadrature kernel (the
 reference kernel, ``PlanarPCC(n_nodes=8)``, the default before the closed-form kernel) and on

@@ -51,7 +51,7 @@ tasks:
     env_id: OctArm/Reach-v0
     kwargs: {n_obstacles: 2, spatial: true}
     rank_by: rms_tip_error
-  spatial_tracking:              # the 9-DOF arm (issue 13): bending planes turning on (3.24)'s shape
+  spatial_tracking:              # the 9-DOF arm: bending planes turning on (3.24)'s shape
     env_id: OctArm/SpatialTracking-v0
     kwargs: {trajectory: whirl}
     rank_by: rms_config_error

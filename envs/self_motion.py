@@ -13,7 +13,7 @@ Three levels:
 * ``level="dynamic_3d"``: the spatial 3-section PCC arm
   (:class:`~octarm_gym.model.spatial_dynamics.SpatialPCC`, thesis (3.3) in curvature-vector
   coordinates ``q = [s1, kx1, ky1, ...]``, :mod:`octarm_gym.envs.spatial_arm`) under nine
-  generalized forces, the tip held in 3-D (issue 13); pneumatic actuation, mismatch and
+  generalized forces, the tip held in 3-D; pneumatic actuation, mismatch and
   gravity ``(gX, gY, gZ)`` as for ``SpatialTracking-v0``.
 
 The goal is a configuration on the same self-motion manifold as the start: a walk from
@@ -101,7 +101,7 @@ class SelfMotionCore(TaskCore):
                 raise ValueError(f"mode applies to level='kinematic' only; for level='dynamic' "
                                  f"it must be None, got {kw['mode']!r}")
             self.mode = None
-            if self.level == "dynamic_3d":  # the spatial 3-section arm, SpatialPCC (issue 13)
+            if self.level == "dynamic_3d":  # the spatial 3-section arm, SpatialPCC
                 setup_spatial_arm(self)
                 dyn = cfg["dynamic_3d"]
                 self._tip_fn = self.nominal_model.tip

@@ -1,4 +1,4 @@
-"""The spatial 3-section arm of the 3-D dynamic tasks (issue 13), shared by their task cores.
+"""The spatial 3-section arm of the 3-D dynamic tasks, shared by their task cores.
 
 ``SpatialTracking-v0`` and the ``level="dynamic_3d"`` of ``SelfMotion-v0`` simulate the
 spatial PCC Lagrangian :class:`~octarm_gym.model.spatial_dynamics.SpatialPCC` (MODEL.md

@@ -1,6 +1,6 @@
 """``OctArm/SpatialTracking-v0``: configuration-space tracking of the spatial 3-section arm.
 
-Thesis Chapter 3's task on the full 9-DOF arm (issue 13): the thesis's dynamic model is planar
+Thesis Chapter 3's task on the full 9-DOF arm: the thesis's dynamic model is planar
 ("the available dynamic model ... is planar", 3.4); this task uses the spatial PCC Lagrangian
 :class:`~octarm_gym.model.spatial_dynamics.SpatialPCC` (MODEL.md section 3, thesis (3.3))
 in per-section curvature-vector coordinates ``q = [s1, kx1, ky1, s2, kx2, ky2, s3, kx3, ky3]``

@@ -36,7 +36,7 @@ VARIANTS = [
     ("OctArm/Reach-v0", {"n_obstacles": 0}),
     ("OctArm/Reach-v0", {"spatial": True, "n_obstacles": 2, "mismatch": True,
                          "noise_snr_db": 40.0, "actuation": "pneumatic"}),
-    # the 9-DOF spatial arm (issue 13)
+    # the 9-DOF spatial arm
     ("OctArm/SpatialTracking-v0", {}),
     ("OctArm/SpatialTracking-v0", {"trajectory": "sines", "noise_snr_db": 40.0,
                                    "mismatch": True, "obs_delay_steps": 2,

@@ -1,4 +1,4 @@
-"""Rewards that cannot be gamed by crashing (issue 9): every task's reward is 1 / (1 + cost)
+"""Rewards that cannot be gamed by crashing: every task's reward is 1 / (1 + cost)
 in (0, 1] per step, and the step that terminates pays ``termination_penalty`` (default
 ``max_steps``), so leaving the limits never raises the return."""
 

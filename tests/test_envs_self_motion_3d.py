@@ -1,4 +1,4 @@
-"""``OctArm/SelfMotion-v0`` at ``level="dynamic_3d"`` (issue 13): self-motion of the spatial
+"""``OctArm/SelfMotion-v0`` at ``level="dynamic_3d"``: self-motion of the spatial
 3-section arm (``SpatialPCC``, 9 generalized forces), the tip held in 3-D.
 
 The goal lies on the start's self-motion manifold, the resolved-rate baseline (thesis

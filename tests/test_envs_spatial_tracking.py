@@ -1,4 +1,4 @@
-"""``OctArm/SpatialTracking-v0`` (issue 13): the 9-DOF tracking task on ``SpatialPCC``.
+"""``OctArm/SpatialTracking-v0``: the 9-DOF tracking task on ``SpatialPCC``.
 
 Contract, the planar task reproduced in the X-Z plane (torque and pneumatic), the
 curvature-disk limit, batched rows equal to single envs, gravity, the 9-extensor allocation,

@@ -1,4 +1,4 @@
-# OctArm/SpatialTracking-v0 (issue 13; thesis Chapter 3 in 3-D): the spatial 3-section arm
+# OctArm/SpatialTracking-v0 (thesis Chapter 3 in 3-D): the spatial 3-section arm
 # (octarm_gym.model.SpatialPCC, 9 DOF in curvature-vector coordinates
 # q = [s1, kx1, ky1, s2, kx2, ky2, s3, kx3, ky3]), generalized forces, track a desired
 # configuration trajectory q_d(t) (envs/trajectories.py). Limits: s_min <= s <= s_max and
