@@ -21,9 +21,7 @@ __all__ = ["REGISTRY", "BASELINES", "make_baseline", "baseline_tasks", "baseline
            "baseline_class"]
 
 # name -> ("module:Class", task families it applies to). Order = leaderboard order.
-# The Chapter 4-5 baselines (teleop_feedback_linearization -> baselines/teleop.py,
-# resolved_rate_self_motion -> baselines/self_motion.py) are added by their author: append
-# a row here, in the place marked below, and add configs/baselines/<name>.yaml.
+# A new baseline: a row here and its defaults in configs/baselines/<name>.yaml.
 REGISTRY: dict[str, tuple[str, tuple[str, ...]]] = {
     "computed_torque_pd": ("octarm_gym.baselines.computed_torque:ComputedTorquePD",
                            ("tracking", "spatial_tracking")),
@@ -32,7 +30,6 @@ REGISTRY: dict[str, tuple[str, tuple[str, ...]]] = {
     # the same law with the boundary layer sat(r/phi) on (configs: extends sliding_mode)
     "sliding_mode_boundary_layer": ("octarm_gym.baselines.sliding_mode:SlidingModeController",
                                     ("tracking", "spatial_tracking")),
-    # <- teleop_feedback_linearization, resolved_rate_self_motion go here
     "teleop_feedback_linearization": ("octarm_gym.baselines.teleop:TeleopFeedbackLinearization",
                                       ("teleop",)),
     "resolved_rate_self_motion": ("octarm_gym.baselines.self_motion:ResolvedRateSelfMotion",
