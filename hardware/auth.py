@@ -19,7 +19,6 @@ the ``auth`` block of a calibration (where the key is, never the key itself);
 
 from __future__ import annotations
 
-import hashlib
 import hmac
 import os
 import secrets
@@ -30,7 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from octarm_gym.hardware.protocol import COMMAND_SIZE, STATE_SIZE, ProtocolError
+from octarm_gym.hardware.protocol import COMMAND_SIZE, STATE_SIZE, ProtocolError, check_header
 
 AUTH_VERSION = 2
 KEY_BYTES = 32          # generated keys
@@ -58,21 +57,16 @@ AUTH_REASONS = ("auth", "replay", "session")
 
 def tag(key: bytes, data: bytes) -> bytes:
     """The first 16 bytes of ``HMAC-SHA256(key, data)``."""
-    return hmac.new(key, data, hashlib.sha256).digest()[:TAG_SIZE]
+    return hmac.digest(key, data, "sha256")[:TAG_SIZE]
 
 
 def session_key(key: bytes, nonce_host: bytes, nonce_bridge: bytes) -> bytes:
     """``K_s = HMAC-SHA256(K, "octarm session" || nonce_host || nonce_bridge)`` (32 bytes)."""
-    return hmac.new(key, SESSION_LABEL + nonce_host + nonce_bridge, hashlib.sha256).digest()
+    return hmac.digest(key, SESSION_LABEL + nonce_host + nonce_bridge, "sha256")
 
 
 def _check_head(frame: bytes, magic: bytes, size: int) -> None:
-    if len(frame) != size:
-        raise ProtocolError("length", f"{len(frame)} bytes, expected {size}")
-    if frame[:4] != magic:
-        raise ProtocolError("magic", repr(bytes(frame[:4])))
-    if frame[4] != AUTH_VERSION:
-        raise ProtocolError("version", f"{frame[4]}, expected {AUTH_VERSION}")
+    check_header(frame, size, magic, AUTH_VERSION)
 
 
 def _verify(key: bytes, frame: bytes) -> None:

@@ -13,7 +13,8 @@ the one of Ethernet, PNG and QUARC's ``Stream`` checksums) over every byte befor
 ``reason``) for anything malformed: wrong length, magic, version, CRC, an unknown mode or
 non-finite voltages. :class:`StreamDecoder` cuts packets out of a byte stream (TCP),
 resynchronising on the magic after garbage. Sequence checks (stale, out of order) belong to
-the session, not to the parser: see :class:`SequenceFilter`.
+the session, not to the parser: see :class:`SequenceFilter`. On a network link every packet
+travels inside an authenticated frame (:mod:`~octarm_gym.hardware.auth`).
 """
 
 from __future__ import annotations
@@ -132,13 +133,19 @@ class State:
         return body + _CRC.pack(zlib.crc32(body))
 
 
-def _check_frame(data: bytes, size: int, magic: bytes) -> bytes:
+def check_header(data: bytes, size: int, magic: bytes, version: int = VERSION) -> None:
+    """Length, magic (bytes 0-3) and version (byte 4) of a packet or frame, else
+    :class:`ProtocolError`."""
     if len(data) != size:
         raise ProtocolError("length", f"{len(data)} bytes, expected {size}")
     if data[:4] != magic:
         raise ProtocolError("magic", repr(bytes(data[:4])))
-    if data[4] != VERSION:
-        raise ProtocolError("version", f"{data[4]}, expected {VERSION}")
+    if data[4] != version:
+        raise ProtocolError("version", f"{data[4]}, expected {version}")
+
+
+def _check_frame(data: bytes, size: int, magic: bytes) -> bytes:
+    check_header(data, size, magic)
     body, (crc,) = data[:-4], _CRC.unpack(data[-4:])
     if zlib.crc32(body) != crc:
         raise ProtocolError("crc")
@@ -251,4 +258,4 @@ class SequenceFilter:
 
 __all__ = ["VERSION", "N_CHANNELS", "COMMAND_SIZE", "STATE_SIZE", "NO_COMMAND", "Mode",
            "CommandFlag", "Status", "FAULT_STATUS", "ProtocolError", "Command", "State",
-           "decode_command", "decode_state", "StreamDecoder", "SequenceFilter"]
+           "check_header", "decode_command", "decode_state", "StreamDecoder", "SequenceFilter"]

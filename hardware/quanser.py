@@ -16,6 +16,10 @@ until a HOLD/VENT with the ARM flag), and every ``poll`` reads the encoders into
 the calibration) sets the analog outputs to ``v_vent`` in hardware if the loop stops
 reloading it. At open the outputs are set to the bias voltages (the rest shape) when
 ``quanser.idle`` is ``bias`` (default), to ``v_vent`` when it is ``vent``.
+
+There is no link here, so no authenticated framing (``PROTOCOL.md``, "Authentication"): the
+boards are on this PC's USB/PCIe bus, and who may use them is the operating system's
+business. ``octarm deploy --target quanser://`` therefore needs no rig key.
 """
 
 from __future__ import annotations
