@@ -42,6 +42,7 @@ from octarm_gym.hardware.actuation import ActuationChain
 from octarm_gym.hardware.auth import AUTH_REASONS, load_key
 from octarm_gym.hardware.calibration import Calibration, load_calibration
 from octarm_gym.hardware.faults import FaultConfig, FaultInjector
+from octarm_gym.hardware.hidden import HiddenPlant, draw_hidden
 from octarm_gym.hardware.protocol import (
     NO_COMMAND,
     Command,
@@ -66,6 +67,8 @@ class EmulatorConfig:
     task: str = BY_FAMILY["tracking"].id
     calibration: Any = "octarm"
     plant_scale: dict[str, float] | None = None
+    hidden: dict[str, Any] | None = None
+    hidden_ranges: dict[str, Any] | None = None
     initial: Any = "rest"
     trajectory: str | None = "thesis_exp"
     end_stops: bool = True
@@ -96,6 +99,7 @@ class EmulatorConfig:
         data.update({k: v for k, v in overrides.items() if v is not None})
         data["faults"] = FaultConfig.from_dict(faults)
         cfg = cls(**data)
+        draw_hidden(cfg.hidden, cfg.hidden_ranges, 3)  # a bad block stops here
         for name in ("rate_hz", "bridge_watchdog_s"):
             if not float(getattr(cfg, name)) > 0:
                 raise ValueError(f"emulator {name} must be > 0, got {getattr(cfg, name)!r}")
@@ -125,10 +129,17 @@ class RigSimulator:
             raise ValueError(f"the emulator needs a dynamic planar task, {cfg.task} has no model")
         params = sim.nominal_params
         self.params = params.scaled(**cfg.plant_scale) if cfg.plant_scale else params
+        # the hidden calibration: the plant's own parameters, regulator gains and lag
+        self.hidden: HiddenPlant | None = draw_hidden(cfg.hidden, cfg.hidden_ranges,
+                                                      params.n_sections)
+        plant_cal = self.cal
+        if self.hidden is not None:
+            self.params = self.hidden.params(self.params)
+            plant_cal = self.hidden.calibration(self.cal)
         self.plant = PlanarPCC(self.params)
         self.dt = float(sim.physics_dt)
-        self.chain = ActuationChain(self.cal, self.params, sim.config["pneumatic"])
-        self.reg = self.cal.regulators
+        self.chain = ActuationChain(plant_cal, self.params, sim.config["pneumatic"])
+        self.reg = plant_cal.regulators
         self.faults = FaultInjector(cfg.faults)
         self._rng = np.random.default_rng(cfg.faults.seed + 1)
         self.q_min, self.q_max = self.params.q_min, self.params.q_max

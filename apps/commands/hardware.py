@@ -53,6 +53,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     em.add_argument("--seed", type=int, metavar="N", help="fault injection seed")
     em.add_argument("--realtime", action="store_true",
                     help="run under SCHED_FIFO (Linux; root or an rtprio limit)")
+    from octarm_gym.apps.commands import excite
+
+    ex = sub.add_parser("excite", help="a safe identification run (multi-sine voltages), logged",
+                        description=excite.__doc__.split("\n\n")[0])
+    excite.add_arguments(ex)
     rp = sub.add_parser("replay", help="plot a run log and print its summary",
                         description="plot a run log and print its summary")
     rp.add_argument("log", metavar="LOG", help="a run.jsonl of octarm deploy")
@@ -170,6 +175,10 @@ def _replay(args: argparse.Namespace) -> int:
 def run(args: argparse.Namespace) -> int:
     if args.action == "emulate":
         return _emulate(args)
+    if args.action == "excite":
+        from octarm_gym.apps.commands import excite
+
+        return excite.run(args)
     if args.action == "keygen":
         return _keygen(args)
     return _replay(args)

@@ -6,6 +6,27 @@
 task: OctArm/ConfigTracking-v0   # whose model (configs/model, configs/tasks) is the plant
 calibration: octarm              # the rig's "true" regulators and encoders
 plant_scale: null                # e.g. {mass: 1.2, ke: 1.2, kb: 1.2}: a plant unlike the nominal model
+# The hidden calibration (octarm_gym.hardware.hidden): how the emulated arm differs from the
+# nominal model the controllers know, as a real arm would. null: the nominal plant. Entries:
+#   mass, ke, kb         factors on the nominal per-section values
+#   damping_s, damping_k viscous damping added to the nominal (zero) [N*s/m], [N*m^2*s]
+#   regulator_gain       factor on the calibration's pressure per volt, per section
+#   time_constant        the pressure lag [s] (nominal 0.05, configs/tasks/common.yaml)
+# each a number, one number per section, or a pair [low, high] drawn per section from `seed`.
+# With a seed, the entries left out are drawn from hidden_ranges (`hidden: {seed: 3}`, or
+# `octarm hardware emulate --hidden 3`); without one they are nominal, e.g.
+#   hidden: {mass: 1.15, ke: 0.9, kb: 1.1, time_constant: 0.07}
+# (applied after plant_scale). Only the emulator sees it: OctArmEnv, its allocation and the
+# baselines' nominal_model keep the nominal model; `octarm identify` estimates it from a log.
+hidden: null
+hidden_ranges:
+  mass: [0.85, 1.15]
+  ke: [0.85, 1.15]
+  kb: [0.85, 1.15]
+  damping_s: [1.0, 4.0]          # N*s/m: axial damping ratios of about 0.02-0.1
+  damping_k: [0.002, 0.008]      # N*m^2*s
+  regulator_gain: [0.95, 1.05]
+  time_constant: [0.04, 0.08]    # s
 # initial state: "rest" (rest lengths, straight, bias pressure), "start" (q_d(0) of
 # `trajectory`, held there by its static pressures) or a list of 6 numbers (held there)
 initial: rest
