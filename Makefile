@@ -4,7 +4,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: test leaderboard install bench lint clean
+.PHONY: test typecheck leaderboard install bench lint clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -15,8 +15,13 @@ $(STAMP): pyproject.toml constraints.txt
 
 install: $(STAMP)
 
-test: $(STAMP)
-	MPLBACKEND=Agg $(BIN)/python -m pytest -q
+# the full suite (slow tests included), then the 15 slowest; `-m "not slow"` for a quick pass
+test: typecheck
+	MPLBACKEND=Agg $(BIN)/python -m pytest -q --durations=15
+
+# mypy on model, envs and agents as the installed package octarm_gym (tools/typecheck.py)
+typecheck: $(STAMP)
+	$(BIN)/python tools/typecheck.py
 
 leaderboard: $(STAMP)
 	MPLBACKEND=Agg $(BIN)/octarm leaderboard --quick

@@ -77,7 +77,8 @@ class LagrangianModel:
         """``M`` and ``h = C qd + G + B + E + D qd`` (and ``C`` if ``coriolis``) in one model
         evaluation, thesis (3.3); leading batch shape of ``q`` and ``qd`` broadcast."""
         t = self._terms(q, qd, want_c=coriolis)
-        return DynamicsTerms(t.shaped(t.M), t.shaped(t.h), t.shaped(t.C) if coriolis else None)
+        C = t.shaped(t.C) if coriolis and t.C is not None else None
+        return DynamicsTerms(t.shaped(t.M), t.shaped(t.h), C)
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Inertia matrix ``M(q)``, ``(..., n, n)``."""
@@ -87,6 +88,7 @@ class LagrangianModel:
     def coriolis_matrix(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Centripetal-Coriolis matrix ``C(q, qd)`` (``N`` of thesis (3.3)), ``(..., n, n)``."""
         t = self._terms(q, qd, want_c=True)
+        assert t.C is not None
         return t.shaped(t.C)
 
     def gravity(self, q: np.ndarray) -> np.ndarray:

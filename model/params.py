@@ -47,12 +47,12 @@ class ValueEquality:
         if other.__class__ is not self.__class__:
             return NotImplemented
         return all(np.array_equal(getattr(self, f.name), getattr(other, f.name))
-                   for f in dataclasses.fields(self))
+                   for f in dataclasses.fields(self))  # type: ignore[arg-type]  # a dataclass mixin
 
     def __hash__(self) -> int:
         # + 0.0 maps -0.0 (equal to 0.0) to 0.0; float so that 3 and 3.0 hash alike
         return hash(tuple((np.asarray(getattr(self, f.name), dtype=float) + 0.0).tobytes()
-                          for f in dataclasses.fields(self)))
+                          for f in dataclasses.fields(self)))  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True, eq=False)
@@ -182,7 +182,7 @@ class PlanarParams(ValueEquality):
                 raise ValueError(f"{where}: sections[{i}] is missing {missing}")
             for name in SECTION_FIELDS:
                 columns[name].append(sec[name])
-        return cls(**columns, gravity=data.get("gravity", [0.0, 0.0]))
+        return cls(**columns, gravity=data.get("gravity", [0.0, 0.0]))  # type: ignore[arg-type]
 
     @classmethod
     def from_yaml(cls, path: str | Path = DEFAULT_MODEL_CONFIG) -> PlanarParams:

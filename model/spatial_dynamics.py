@@ -208,7 +208,7 @@ class SpatialPCC(LagrangianModel):
 
     def tip_jacobian(self, x: np.ndarray) -> np.ndarray:
         """Tip Jacobian ``d tip / d x``, ``(..., 3, 3n)``."""
-        return self.points(x, [self._n - 1], [1.0])["jac"][..., 0, :, :]
+        return self.points(x, np.array([self._n - 1]), np.array([1.0]))["jac"][..., 0, :, :]
 
     def backbone(self, x: np.ndarray, points_per_section: int = 20) -> np.ndarray:
         """Points from the base to the tip, ``(..., n*pps + 1, 3)`` (as

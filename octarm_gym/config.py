@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Collection
 from importlib.resources import files
 from pathlib import Path
 from typing import Any
@@ -30,7 +31,7 @@ def load_yaml(path_or_name: str | Path) -> dict[str, Any]:
     return data
 
 
-def check_keys(data: dict[str, Any], allowed: set[str] | list[str], where: str) -> None:
+def check_keys(data: dict[str, Any], allowed: Collection[str], where: str) -> None:
     """Raise a ValueError naming unknown keys of ``data`` and the allowed ones."""
     unknown = sorted(set(data) - set(allowed))
     if unknown:

@@ -11,7 +11,6 @@ import pytest
 
 from octarm_gym.apps.cli import COMPILE_NOTICE
 
-
 DEMO = [sys.executable, "-m", "octarm_gym.apps.cli", "demo", "--seconds", "0.2"]
 
 

@@ -10,7 +10,6 @@ import zipfile
 from pathlib import Path
 
 import pytest
-
 from test_packaging import ROOT, _setuptools
 
 pytestmark = pytest.mark.slow
