@@ -46,7 +46,8 @@ def lockstep(faults: dict[str, Any] | None = None, initial_q: np.ndarray | None 
     transport: Any = InProcessLink(emu)
     if host_loss:
         transport = LossyTransport(transport, host_loss, seed=3)
-    kwargs = {"trajectory": "thesis_exp"} if task == TASK else {}
+    kwargs = {"trajectory": "thesis_exp"} if task == TASK else \
+        {"level": "dynamic"} if "SelfMotion" in task else {}
     env = OctArmEnv(task, transport=transport, calibration=cal, control_hz=rate,
                     clock="virtual", log=log, **kwargs)
     try:

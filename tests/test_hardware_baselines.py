@@ -13,8 +13,17 @@ from octarm_gym.envs.tasks import BY_ID, RIG_IDS
 from octarm_gym.hardware.runner import run_policy
 
 SECONDS = 10.0
-CASES = [(tid, name) for tid in RIG_IDS for name in BASELINES
-         if BY_ID[tid].family in baseline_tasks(name)]
+# known to trip, and rightly stopped by the supervisor: no rig default makes them safe yet
+TRIPS = {
+    ("OctArm/ConfigTracking-v0", "random"): "full-scale uniform random forces leave the hard "
+                                            "box within 0.3 s",
+    ("OctArm/SelfMotion-v0", "resolved_rate_self_motion"): "the dynamic self-motion drives s2 "
+                                                           "past the rig's hard limit (0.48 m) "
+                                                           "within 1 s",
+}
+CASES = [pytest.param(tid, name, marks=pytest.mark.xfail(reason=TRIPS[tid, name], strict=True))
+         if (tid, name) in TRIPS else (tid, name)
+         for tid in RIG_IDS for name in BASELINES if BY_ID[tid].family in baseline_tasks(name)]
 
 
 @pytest.mark.slow
