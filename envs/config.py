@@ -18,6 +18,7 @@ import numpy as np
 
 from octarm_gym.config import check_positive, load_yaml
 from octarm_gym.envs.tasks import FAMILIES, TASK_SPECS
+from octarm_gym.model.model_file import load_model_file
 from octarm_gym.model.params import SECTION_FIELDS, PlanarParams, default_params
 
 TASK_FILES = {s.family: s.yaml for s in TASK_SPECS}  # family -> its defaults (the task table)
@@ -53,13 +54,18 @@ def deep_merge(base: dict[str, Any], override: Mapping[str, Any], where: str,
     return out
 
 
-def load_task_config(task: str, config: Mapping[str, Any] | str | Path | None = None
-                     ) -> dict[str, Any]:
-    """Merged defaults of ``task`` (common + task file), overridden by ``config``."""
+def load_task_config(task: str, config: Mapping[str, Any] | str | Path | None = None,
+                     params: Any = None) -> dict[str, Any]:
+    """Merged defaults of ``task`` (common + task file), then the ``pneumatic:`` block of a
+    model file ``params`` (an identified model: its actuator constants; its
+    ``regulator_gain`` is the rig's, see ``hardware/README.md``), overridden by ``config``."""
     if task not in TASK_FILES:
         raise ValueError(f"task must be one of {sorted(TASK_FILES)}, got {task!r}")
     cfg = load_yaml(COMMON_FILE)
     cfg.update(load_yaml(TASK_FILES[task]))
+    if isinstance(params, (str, Path)) and "pneumatic" in cfg:
+        block = load_model_file(params)[1]
+        cfg["pneumatic"].update({k: v for k, v in block.items() if k != "regulator_gain"})
     if config is not None:
         if isinstance(config, (str, Path)):
             config = load_yaml(config)
@@ -149,7 +155,7 @@ def check_nominal_params(value: Any) -> PlanarParams:
     if isinstance(value, PlanarParams):
         return value
     if isinstance(value, (str, Path)):
-        return PlanarParams.from_yaml(value)
+        return load_model_file(value)[0]
     raise ValueError(f"params must be None, a PlanarParams or a model YAML path, got "
                      f"{type(value).__name__}")
 

@@ -64,7 +64,7 @@ class TaskCore(PlantSide, TaskSide):
         C.check_unknown_kwargs({k: v for k, v in kwargs.items() if k not in allowed},
                                allowed, self.env_id)
         kw = {k: kwargs.get(k) for k in allowed}
-        cfg = C.load_task_config(self.task, kw["config"])
+        cfg = C.load_task_config(self.task, kw["config"], kw["params"])
         for key in ("episode_seconds", "control_hz", "trajectory", "noise_snr_db",
                     "obs_delay_steps", "actuation", "gravity") + self.extra_kwargs:
             if kw.get(key) is not None and key in cfg:

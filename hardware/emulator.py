@@ -43,6 +43,7 @@ from octarm_gym.hardware.auth import AUTH_REASONS, load_key
 from octarm_gym.hardware.calibration import Calibration, load_calibration
 from octarm_gym.hardware.faults import FaultConfig, FaultInjector
 from octarm_gym.hardware.hidden import HiddenPlant, draw_hidden
+from octarm_gym.hardware.identify_log import identified_calibration
 from octarm_gym.hardware.protocol import (
     NO_COMMAND,
     Command,
@@ -69,6 +70,7 @@ class EmulatorConfig:
     plant_scale: dict[str, float] | None = None
     hidden: dict[str, Any] | None = None
     hidden_ranges: dict[str, Any] | None = None
+    model: str | None = None
     initial: Any = "rest"
     trajectory: str | None = "thesis_exp"
     end_stops: bool = True
@@ -124,6 +126,8 @@ class RigSimulator:
         kwargs: dict[str, Any] = {}
         if cfg.trajectory is not None and cfg.task.startswith("OctArm/ConfigTracking"):
             kwargs["trajectory"] = cfg.trajectory
+        if cfg.model is not None:  # the nominal model the plant is (and the hidden scales scale)
+            kwargs["params"] = cfg.model
         sim = gym.make(cfg.task, **kwargs).unwrapped
         if getattr(sim, "nominal_model", None) is None:
             raise ValueError(f"the emulator needs a dynamic planar task, {cfg.task} has no model")
@@ -132,7 +136,7 @@ class RigSimulator:
         # the hidden calibration: the plant's own parameters, regulator gains and lag
         self.hidden: HiddenPlant | None = draw_hidden(cfg.hidden, cfg.hidden_ranges,
                                                       params.n_sections)
-        plant_cal = self.cal
+        plant_cal = identified_calibration(self.cal, cfg.model)
         if self.hidden is not None:
             self.params = self.hidden.params(self.params)
             plant_cal = self.hidden.calibration(self.cal)

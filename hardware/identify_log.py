@@ -10,6 +10,7 @@ previous one ends a segment. The first ``RUN`` cycle of a segment gives its star
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -22,7 +23,8 @@ from octarm_gym.hardware.calibration import Calibration, load_calibration
 from octarm_gym.hardware.protocol import N_CHANNELS
 from octarm_gym.hardware.runlog import read_log
 from octarm_gym.model.actuation import PneumaticParams
-from octarm_gym.model.identification import Plant, Segment, load_model_file
+from octarm_gym.model.identification import Plant, Segment
+from octarm_gym.model.model_file import load_model_file
 
 MIN_SEGMENT_S = 2.0
 
@@ -103,6 +105,22 @@ def known_plant(header: dict[str, Any], calibration: str | Path | Calibration | 
         prior_gain
 
 
+def identified_calibration(cal: Calibration, model: str | Path | None) -> Calibration:
+    """``cal`` with the regulator gains of an identified model file (its
+    ``pneumatic.regulator_gain`` per section times the calibrated pressure per volt), so
+    that the allocation's voltages give the pressures it asks for on that rig."""
+    if model is None:
+        return cal
+    gain = load_model_file(model)[1].get("regulator_gain")
+    if gain is None:
+        return cal
+    scaled = cal.regulators.gain * np.repeat(np.broadcast_to(np.asarray(gain, float),
+                                                             (N_CHANNELS // 3,)), 3)
+    scaled.setflags(write=False)
+    return dataclasses.replace(cal, regulators=dataclasses.replace(cal.regulators,
+                                                                   gain=scaled))
+
+
 def read_logs(paths: Sequence[str | Path], calibration: Any = None, model: Any = None
               ) -> tuple[Plant, np.ndarray, list[Segment]]:
     """The known plant (from the first log's header) and the segments of every log."""
@@ -121,4 +139,5 @@ def read_logs(paths: Sequence[str | Path], calibration: Any = None, model: Any =
     return plant, prior, segments
 
 
-__all__ = ["MIN_SEGMENT_S", "log_segments", "known_plant", "read_logs"]
+__all__ = ["MIN_SEGMENT_S", "log_segments", "known_plant", "identified_calibration",
+           "read_logs"]

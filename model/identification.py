@@ -27,21 +27,18 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 from scipy.optimize import least_squares, minimize_scalar
 from scipy.signal import lfilter, savgol_filter
 
-from octarm_gym.config import check_keys, load_yaml
 from octarm_gym.model.actuation import PneumaticActuation, PneumaticParams
 from octarm_gym.model.dynamics import PlanarPCC
 from octarm_gym.model.params import PlanarParams
 
 PER_SECTION = ("mass", "ke", "kb", "damping_s", "damping_k", "regulator_gain")
 LINEAR = PER_SECTION[:5]  # the PlanarParams fields (3.3) is linear in
-PNEUMATIC_KEYS = ("radius", "area", "p_max", "p_bias", "time_constant", "regulator_gain")
 # bounds as factors of the nominal value (damping: absolute, [0, upper])
 _FACTOR_BOUNDS = (0.1, 10.0)
 _GAIN_BOUNDS = (0.3, 3.0)
@@ -416,7 +413,8 @@ def fit_simulation_error(plant: Plant, segments: Sequence[Segment], theta0: np.n
 # ---------------------------------------------------------------------- model files
 def model_document(plant: Plant, theta: np.ndarray) -> dict[str, Any]:
     """The identified model as the mapping of ``configs/model/octarm.yaml`` plus a
-    ``pneumatic:`` block (``time_constant``, ``regulator_gain`` per section)."""
+    ``pneumatic:`` block (``time_constant``, ``regulator_gain`` per section), as
+    :func:`~octarm_gym.model.model_file.load_model_file` reads it."""
     params, gamma, T = plant.split(theta)
     sections = []
     for i in range(params.n_sections):
@@ -427,24 +425,6 @@ def model_document(plant: Plant, theta: np.ndarray) -> dict[str, Any]:
             "pneumatic": {"time_constant": T, "regulator_gain": [float(x) for x in gamma]}}
 
 
-def load_model_file(path: str | Path) -> tuple[PlanarParams, dict[str, Any]]:
-    """A model YAML (the layout of ``configs/model/octarm.yaml``, optionally with a
-    ``pneumatic:`` block of :data:`PNEUMATIC_KEYS`): its parameters and that block."""
-    data = load_yaml(path)
-    pneumatic = data.pop("pneumatic", None) or {}
-    if not isinstance(pneumatic, dict):
-        raise ValueError(f"{path}: 'pneumatic' must be a mapping")
-    check_keys(pneumatic, PNEUMATIC_KEYS, f"{path}: pneumatic")
-    params = PlanarParams.from_dict(data, where=str(path))
-    gain = pneumatic.get("regulator_gain")
-    if gain is not None:
-        g = np.broadcast_to(np.asarray(gain, float), (params.n_sections,))
-        if not np.all(np.isfinite(g) & (g > 0)):
-            raise ValueError(f"{path}: pneumatic.regulator_gain must be > 0, got {gain!r}")
-    return params, pneumatic
-
-
-__all__ = ["PARAMETERS", "PER_SECTION", "PNEUMATIC_KEYS", "Segment", "Plant", "Fit",
+__all__ = ["PARAMETERS", "PER_SECTION", "Segment", "Plant", "Fit",
            "parameter_names", "command_pressures", "lagged_pressures", "smooth", "regressor",
-           "fit_equation_error", "simulate_windows", "fit_simulation_error", "model_document",
-           "load_model_file"]
+           "fit_equation_error", "simulate_windows", "fit_simulation_error", "model_document"]

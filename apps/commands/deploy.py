@@ -45,6 +45,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--calibration", default="octarm", metavar="YAML",
                         help="the rig's calibration (a YAML file or a packaged name; default "
                              "configs/hardware/octarm.yaml)")
+    parser.add_argument("--model", metavar="YAML",
+                        help="the nominal model the policy and the allocation use (e.g. "
+                             "from octarm identify; its regulator_gain corrects the "
+                             "calibration)")
     parser.add_argument("--trajectory", metavar="NAME",
                         help="the task's desired trajectory (tracking: thesis_exp, ...)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -141,6 +145,7 @@ def _sigterm_as_interrupt():
 
 
 def run(args: argparse.Namespace) -> int:
+    from octarm_gym.apps.commands.identify import model_file_option
     from octarm_gym.apps.leaderboard.metrics import episode_metrics
     from octarm_gym.apps.leaderboard.policies import default_registry
     from octarm_gym.apps.leaderboard.user_policies import policy_entry
@@ -149,6 +154,7 @@ def run(args: argparse.Namespace) -> int:
     from octarm_gym.hardware.auth import load_key
     from octarm_gym.hardware.calibration import load_calibration
     from octarm_gym.hardware.env import OctArmEnv, PreflightError
+    from octarm_gym.hardware.identify_log import identified_calibration
     from octarm_gym.hardware.replay import plot_log
     from octarm_gym.hardware.runner import run_policy
     from octarm_gym.hardware.transport import parse_uri
@@ -164,7 +170,8 @@ def run(args: argparse.Namespace) -> int:
                              f"got {args.rate}")
         if args.preflight is not None and args.preflight < 0:
             raise UsageError(f"--preflight must be >= 0, got {args.preflight}")
-        cal = load_calibration(args.calibration)
+        model = model_file_option(args.model)
+        cal = identified_calibration(load_calibration(args.calibration), model)
         if scheme != "quanser":  # the link is authenticated: the rig key must be there
             load_key(cal.auth)
         overrides = _overrides(args.set)
@@ -181,6 +188,8 @@ def run(args: argparse.Namespace) -> int:
         kwargs: dict[str, Any] = {}
         if args.trajectory is not None:
             kwargs["trajectory"] = args.trajectory
+        if model is not None:
+            kwargs["params"] = model
         env = OctArmEnv(task=args.task, transport=args.target, calibration=cal,
                         control_hz=rate, episode_seconds=args.duration,
                         clock="virtual" if args.lockstep else "real", arm=args.arm,

@@ -50,6 +50,7 @@ def run(args: argparse.Namespace) -> int:
     from octarm_gym.apps.progress import progress_bar
     from octarm_gym.apps.run_dirs import reserve_run_dir, update_latest
     from octarm_gym.files import write_json
+    from octarm_gym.hardware.auth import load_key
     from octarm_gym.hardware.calibration import load_calibration
     from octarm_gym.hardware.env import OctArmEnv, PreflightError
     from octarm_gym.hardware.excite import Excitation, design, run_excitation
@@ -57,21 +58,24 @@ def run(args: argparse.Namespace) -> int:
     from octarm_gym.model.identification import Plant
 
     with user_input():
-        parse_uri(args.target)
+        scheme = parse_uri(args.target)[0]
         if not (math.isfinite(args.duration) and args.duration > 0):
             raise UsageError(f"--duration must be a finite number > 0, got {args.duration}")
         if args.rate is not None and not 0 < args.rate <= 1000:
             raise UsageError(f"--rate must be in 1..1000 Hz, got {args.rate}")
         cal = load_calibration(args.calibration)
+        if scheme != "quanser":  # the link is authenticated: the rig key must be there
+            load_key(cal.auth)
         ex = Excitation(duration_s=args.duration, band_hz=tuple(args.band),
                         amplitude=args.amplitude, seed=args.seed)
         rate = args.rate or cal.run.control_hz
-        out_dir = Path(reserve_run_dir(args.out))
         env = OctArmEnv(task=TASK, transport=args.target, calibration=cal, control_hz=rate,
                         episode_seconds=args.duration,
-                        clock="virtual" if args.lockstep else "real",
-                        log=out_dir / "run.jsonl", arm=args.arm,
+                        clock="virtual" if args.lockstep else "real", arm=args.arm,
                         log_header={"policy": "excitation"})
+        env.connect()  # a refused connection is the user's target, before any folder exists
+        out_dir = Path(reserve_run_dir(args.out))
+        env.log_to(out_dir / "run.jsonl")
     plant = Plant(env.nominal_params, env.chain.pneumatic.params, cal.regulators.gain,
                   cal.regulators.offset, env.physics_dt)
     voltages, report = design(ex, plant, cal, env.chain.bias_voltages.copy(), env.control_hz)

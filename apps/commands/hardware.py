@@ -14,6 +14,7 @@ import argparse
 import json
 import logging
 import math
+from pathlib import Path
 from typing import Any
 
 from octarm_gym.apps.errors import UsageError, user_input
@@ -51,6 +52,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     em.add_argument("--stuck", metavar="CH:METRES[@S]",
                     help="encoder channel CH stuck at METRES (from rig time S)")
     em.add_argument("--seed", type=int, metavar="N", help="fault injection seed")
+    em.add_argument("--hidden", metavar="FILE|SEED",
+                    help="a hidden plant: a seed drawn from the config's hidden_ranges, or "
+                         "a YAML file with a hidden: block (configs/hardware/emulator.yaml)")
+    em.add_argument("--model", metavar="YAML",
+                    help="the nominal model the plant is (e.g. from octarm identify)")
     em.add_argument("--realtime", action="store_true",
                     help="run under SCHED_FIFO (Linux; root or an rtprio limit)")
     from octarm_gym.apps.commands import excite
@@ -92,7 +98,22 @@ def _stuck(text: str) -> dict[str, Any]:
     return out
 
 
+def _hidden(value: str | None) -> dict[str, Any] | None:
+    """``--hidden SEED`` or ``--hidden FILE`` (a ``hidden:`` block, or the block itself)."""
+    if value is None:
+        return None
+    if value.lstrip("-").isdigit():
+        return {"seed": int(value)}
+    from octarm_gym.config import load_yaml
+
+    if not Path(value).is_file():
+        raise UsageError(f"--hidden {value}: neither a seed nor a YAML file")
+    data = load_yaml(value)
+    return data.get("hidden", data)
+
+
 def _emulate(args: argparse.Namespace) -> int:
+    from octarm_gym.apps.commands.identify import model_file_option
     from octarm_gym.hardware.auth import read_key_file
     from octarm_gym.hardware.emulator import Emulator, EmulatorConfig
     from octarm_gym.hardware.transport import parse_bind
@@ -120,6 +141,8 @@ def _emulate(args: argparse.Namespace) -> int:
             faults.update(_stuck(args.stuck))
         initial: Any = args.initial
         cfg = EmulatorConfig.load(args.config, calibration=args.calibration, initial=initial,
+                                  hidden=_hidden(args.hidden),
+                                  model=model_file_option(args.model),
                                   trajectory=args.trajectory, latency_s=args.latency,
                                   jitter_s=args.jitter, faults=faults)
         key = None if args.key_file is None else read_key_file(args.key_file)

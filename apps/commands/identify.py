@@ -39,6 +39,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="use at most N simulation-error windows (default: all)")
 
 
+def model_file_option(value: str | None, option: str = "--model") -> str | None:
+    """``--model FILE`` of any command: the absolute path of a valid model YAML (the layout
+    of ``configs/model/octarm.yaml``, optionally with a ``pneumatic:`` block); None passes.
+    A UsageError (one line) for a missing or invalid file."""
+    if value is None:
+        return None
+    from octarm_gym.model.model_file import load_model_file
+
+    path = Path(value)
+    if not path.is_file():
+        raise UsageError(f"{option} {value}: no such model file")
+    try:
+        load_model_file(path)
+    except ValueError as exc:
+        raise UsageError(f"{option} {value}: {exc}") from None
+    return str(path.resolve())
+
+
 def _table(names: tuple[str, ...], nominal: np.ndarray, fit: object) -> str:
     rows = [f"{'parameter':<16} {'nominal':>11} {'identified':>11} {'95 % interval':>25}"]
     for name, nom, val, ci in zip(names, nominal, fit.theta, fit.ci95):

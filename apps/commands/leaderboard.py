@@ -14,6 +14,7 @@ config, env, policy and path is checked before the first episode; a bad one is a
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import logging
 import os
 import time
@@ -49,6 +50,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_output_arguments(parser, "results", "results/latest")
     parser.add_argument("--quick", action="store_true",
                         help="the config's quick profile: a few seconds per task")
+    parser.add_argument("--model", metavar="YAML",
+                        help="every task on this model (a model YAML, e.g. from octarm "
+                             "identify): the env kwarg params")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--runs", nargs="+", metavar="DIR",
                         help="add trained agents: run directories of octarm train (or folders "
@@ -121,6 +125,13 @@ def run(args: argparse.Namespace, registry: Any = None, console: Any = None) -> 
             registry, quick=args.quick, tasks=args.tasks, scenarios=args.scenarios,
             policies=policies, episodes=args.episodes, seeds=args.seeds,
             episode_seconds=args.episode_seconds)
+        if getattr(args, "model", None) is not None:
+            from octarm_gym.apps.commands.identify import model_file_option
+
+            model = model_file_option(args.model)
+            cfg = dataclasses.replace(cfg, tasks={
+                n: dataclasses.replace(t, kwargs={**t.kwargs, "params": model})
+                for n, t in cfg.tasks.items()})
         plan = build_plan(cfg, registry)  # every env and policy made once
         if not plan.specs:
             raise UsageError("no episodes to run: the chosen policies or scenarios do not "

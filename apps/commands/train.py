@@ -87,6 +87,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--leaderboard-config", default=None, metavar="YAML",
                         help="leaderboard config whose task evaluates the agent "
                              "(default: the packaged one)")
+    parser.add_argument("--model", metavar="YAML",
+                        help="train on this model (a model YAML, e.g. from octarm identify): "
+                             "the env kwarg params")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -256,6 +259,10 @@ def run(args: argparse.Namespace, console: Any = None) -> int:
 
     with user_input():
         overrides = list(args.overrides)
+        if getattr(args, "model", None) is not None:
+            from octarm_gym.apps.commands.identify import model_file_option
+
+            overrides.append(f"env_kwargs.params={model_file_option(args.model)}")
         if args.seed is not None:
             if args.seed < 0:
                 raise UsageError(f"--seed must be >= 0, got {args.seed}")

@@ -5,6 +5,7 @@
 
 task: OctArm/ConfigTracking-v0   # whose model (configs/model, configs/tasks) is the plant
 calibration: octarm              # the rig's "true" regulators and encoders
+model: null                      # a model YAML (e.g. of `octarm identify`) for the task's model
 plant_scale: null                # e.g. {mass: 1.2, ke: 1.2, kb: 1.2}: a plant unlike the nominal model
 # The hidden calibration (octarm_gym.hardware.hidden): how the emulated arm differs from the
 # nominal model the controllers know, as a real arm would. null: the nominal plant. Entries:
