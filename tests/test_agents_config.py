@@ -154,6 +154,8 @@ def test_the_cli_reports_a_missing_config_and_a_bad_set(tmp_path, capsys):
     assert len(err) == 1 and "zigzag" in err[0]
 
 
+@pytest.mark.slow
+@pytest.mark.training
 def test_rl_zoo3_trains_a_shipped_config(tmp_path):
     """rl-zoo3 reads our file as is (the octarm block ignored), the residual included."""
     import subprocess

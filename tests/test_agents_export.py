@@ -18,6 +18,8 @@ from octarm_gym.agents.onnx_policy import OnnxPolicy
 from octarm_gym.agents.policy import load_run_policy
 from octarm_gym.agents.train import train
 
+pytestmark = [pytest.mark.slow, pytest.mark.training]
+
 
 @pytest.fixture(scope="module", params=[("ppo", False), ("sac", True)], ids=["ppo", "sac-residual"])
 def run(request, tmp_path_factory):

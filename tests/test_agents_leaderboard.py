@@ -22,6 +22,8 @@ def run_dir(tmp_path_factory):
     return train(cfg, tmp_path_factory.mktemp("agent") / "my_agent", progress=False).run_dir
 
 
+@pytest.mark.slow
+@pytest.mark.training
 def test_a_trained_run_and_a_user_policy_join_the_leaderboard(run_dir, tmp_path, capsys):
     root = tmp_path / "results"
     code = cli.main(["leaderboard", "--quick", "--tasks", "tracking_sines", "teleop",
@@ -96,6 +98,8 @@ def _config_with_trained(tmp_path, trained):
     return path
 
 
+@pytest.mark.slow
+@pytest.mark.training
 def test_the_configs_trained_agents_rank_by_default_and_no_trained_leaves_them_out(
         run_dir, tmp_path, capsys):
     # a path relative to the config file's folder

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
+import pytest
 import torch
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.vec_env import VecMonitor
@@ -17,6 +18,8 @@ from octarm_gym.agents.train import train
 from octarm_gym.agents.training_env import find_vecnormalize, make_training_env
 from octarm_gym.agents.vec_env import make_sb3_vec_env
 from octarm_gym.baselines.registry import make_baseline
+
+pytestmark = [pytest.mark.slow, pytest.mark.training]
 
 ENV = "OctArm/ConfigTracking-v0"
 KWARGS = {"episode_seconds": 0.3, "trajectory": "sines", "init_offset": 0.0}

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
+import pytest
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.vec_env import VecMonitor
 
@@ -14,6 +15,8 @@ from octarm_gym.agents.config import load_agent_config
 from octarm_gym.agents.policy import load_run_policy
 from octarm_gym.agents.train import train
 from octarm_gym.agents.vec_env import make_sb3_vec_env
+
+pytestmark = [pytest.mark.slow, pytest.mark.training]
 
 ENV = "OctArm/Reach-v0"
 KWARGS = {"n_obstacles": 2, "episode_seconds": 0.3}

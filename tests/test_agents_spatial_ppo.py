@@ -6,6 +6,7 @@ noise, ``log_std_init=-2``, as the shipped agent configs, and a shorter rollout)
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
@@ -13,6 +14,8 @@ from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
 import octarm_gym  # noqa: F401
 from octarm_gym.agents.vec_env import make_sb3_vec_env
+
+pytestmark = [pytest.mark.slow, pytest.mark.training]
 
 
 class EpisodeLengths(BaseCallback):

@@ -96,6 +96,8 @@ _SCRIPT = """
 import sys
 from agents_fakes import tiny_config
 from octarm_gym.agents.train import train
+
+pytestmark = [pytest.mark.slow, pytest.mark.training]
 cfg = tiny_config("tracking", "ppo", steps=10**7, checkpoint_freq=256)
 train(cfg, sys.argv[1], progress=False)
 """

@@ -23,6 +23,8 @@ from octarm_gym.apps.leaderboard.config import parse_config
 from octarm_gym.apps.leaderboard.runner import build_plan, run_episodes
 from octarm_gym.apps.run_dirs import resolve_latest
 
+pytestmark = [pytest.mark.slow, pytest.mark.ray]
+
 ray = pytest.importorskip("ray")  # installed by the dev extra; absent only where Ray has no wheel
 
 TESTS = Path(__file__).resolve().parent

@@ -11,6 +11,7 @@ from octarm_gym.apps.reproduce import chapter4, chapter5
 from octarm_gym.apps.reproduce.common import write_json
 
 
+@pytest.mark.slow
 def test_chapter4_quick(tmp_path) -> None:
     result = chapter4.run(tmp_path, quick=True)
     assert set(result["cases"]) == {"fig4_4", "fig4_5", "fig4_6", "fig4_7"}
@@ -30,6 +31,7 @@ def test_chapter4_quick(tmp_path) -> None:
     assert json.loads((tmp_path / "summary.json").read_text())["chapter4"]["figures"]
 
 
+@pytest.mark.slow
 def test_chapter5_quick(tmp_path) -> None:
     result = chapter5.run(tmp_path, quick=True)
     expected = {"fig5_1_master_error.png", "fig5_2_slave_error.png", "fig5_3_y_a.png",

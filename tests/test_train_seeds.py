@@ -17,6 +17,8 @@ from octarm_gym.apps import cli
 from octarm_gym.apps.run_dirs import resolve_latest
 from octarm_gym.apps.seed_groups import parse_seeds
 
+pytestmark = [pytest.mark.slow, pytest.mark.training]
+
 
 def test_seed_lists_parse_and_bad_ones_name_the_problem():
     assert parse_seeds("0-4") == [0, 1, 2, 3, 4]

@@ -37,6 +37,8 @@ def tuned(tmp_path_factory):
     return tmp, resolve_latest(tmp / "tune")
 
 
+@pytest.mark.slow
+@pytest.mark.training
 def test_a_tiny_tuning_writes_the_trial_table_and_the_best_config(tuned):
     tmp, folder = tuned
     rows = list(csv.DictReader((folder / "trials.csv").open()))
