@@ -12,7 +12,7 @@ Control, thesis (3.9)::
 
     tau = M_hat qdd_r + N_hat(q, qd) v + G_hat + B_hat + E_hat + D_hat v + K sgn(r)
 
-with ``v = qd_r`` for ``form="proof"`` (the default, MODEL.md section 5) or ``v = qd`` for
+with ``v = qd_r`` for ``form="proof"`` (the default, docs/MODEL.md section 5) or ``v = qd`` for
 ``form="printed"``. The printed (3.9) has ``N_hat qd``, but the proof's step (3.20) -> (3.21)
 needs ``N_hat qd_r`` (the Slotine-Li form): with it and the exact model the closed loop is
 ``M rdot = -N r - K sgn(r)`` (3.14), and ``V = 1/2 r^T M r`` gives

@@ -24,7 +24,7 @@ observation alone (``q``, ``qd`` of the slave and the master tip ``x_master``,
       phi_N  = (I - J2^+ J2)(gdot + k_n edot_N) - J_phi (g - qd2)        (5.23)
 
   Substituting (5.23) into (5.21) gives ``edd_N = -k_n edot_N - J2^+ J2dot edot_N``
-  (MODEL.md section 5: the ``+k_n`` printed in (5.24) is a sign slip). The printed error
+  (docs/MODEL.md section 5: the ``+k_n`` printed in (5.24) is a sign slip). The printed error
   dynamics are available as ``null_space_sign="printed"`` (``phi_N`` with ``-k_n``, which
   makes ``edd_N = +k_n edot_N - ...``) only to demonstrate that they diverge.
 * manipulability sub-task (5.25)-(5.37)::

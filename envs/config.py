@@ -25,8 +25,8 @@ TASK_FILES = {s.family: s.yaml for s in TASK_SPECS}  # family -> its defaults (t
 TASKS: tuple[str, ...] = FAMILIES  # the task families (env.unwrapped.task)
 COMMON_FILE = "tasks/common.yaml"
 ACTUATIONS = ("torque", "pneumatic")
-# the planar dynamic model of the plant and of nominal_model: "pcc" (PlanarPCC, MODEL.md 3) or
-# "appendix_d" (the thesis's printed Appendix D model, MODEL.md 4; undefined near k = 0)
+# the planar dynamic model of the plant and of nominal_model: "pcc" (PlanarPCC, docs/MODEL.md 3) or
+# "appendix_d" (the thesis's printed Appendix D model, docs/MODEL.md 4; undefined near k = 0)
 MODELS = ("pcc", "appendix_d")
 RENDER_MODES = (None, "rgb_array", "human")
 # PlanarParams fields a mismatch range or a plant scale may multiply

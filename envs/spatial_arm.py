@@ -1,7 +1,7 @@
 """The spatial 3-section arm of the 3-D dynamic tasks, shared by their task cores.
 
 ``SpatialTracking-v0`` and the ``level="dynamic_3d"`` of ``SelfMotion-v0`` simulate the
-spatial PCC Lagrangian :class:`~octarm_gym.model.spatial_dynamics.SpatialPCC` (MODEL.md
+spatial PCC Lagrangian :class:`~octarm_gym.model.spatial_dynamics.SpatialPCC` (docs/MODEL.md
 section 3, thesis (3.3)) in per-section curvature-vector coordinates
 ``q = [s1, kx1, ky1, s2, kx2, ky2, ...]``. These functions set a :class:`TaskCore` up with
 it (plants, actuation, limits, action scale), sample its per-episode mismatched plants and

@@ -2,7 +2,7 @@
 
 Thesis Chapter 3's task on the full 9-DOF arm: the thesis's dynamic model is planar
 ("the available dynamic model ... is planar", 3.4); this task uses the spatial PCC Lagrangian
-:class:`~octarm_gym.model.spatial_dynamics.SpatialPCC` (MODEL.md section 3, thesis (3.3))
+:class:`~octarm_gym.model.spatial_dynamics.SpatialPCC` (docs/MODEL.md section 3, thesis (3.3))
 in per-section curvature-vector coordinates ``q = [s1, kx1, ky1, s2, kx2, ky2, s3, kx3, ky3]``
 (regular at ``k = 0``; :func:`~octarm_gym.model.spatial_dynamics.to_thesis` converts to the
 thesis's ``(s, k, phi)`` of (3.2)). Everything but the arm is the planar tracking task's
@@ -72,7 +72,7 @@ class SpatialTrackingEnv(OctArmEnv):
 
     Description:
         The spatial 3-section PCC arm (``octarm_gym.model.spatial_dynamics.SpatialPCC``, the
-        Lagrangian of MODEL.md section 3 in the form of thesis (3.3), 9 DOF
+        Lagrangian of docs/MODEL.md section 3 in the form of thesis (3.3), 9 DOF
         ``q = [s1, kx1, ky1, s2, kx2, ky2, s3, kx3, ky3]``, ``(kx, ky) = k (cos Phi, sin Phi)``
         each section's curvature vector in its torsion-free base frame) must track a desired
         configuration trajectory ``q_d(t)`` (:mod:`octarm_gym.envs.trajectories`):

@@ -249,7 +249,7 @@ def make_config_trajectory(name: str, rng: np.random.Generator, q_min: np.ndarra
 # ---------------------------------------------------------------- spatial configuration space
 def planar_in_spatial(traj: SineSum) -> SineSum:
     """A planar trajectory ``[s1, k1, ...]`` as the spatial ``[s1, kx1, ky1, ...]`` with
-    ``ky = 0``: the same motion in the X-Z plane (``kx = k``, MODEL.md section 3)."""
+    ``ky = 0``: the same motion in the X-Z plane (``kx = k``, docs/MODEL.md section 3)."""
     def widen(a: np.ndarray) -> np.ndarray:  # per-DOF axis 0: (2n, ...) -> (3n, ...)
         out = np.zeros((a.shape[0] // 2 * 3,) + a.shape[1:])
         out[0::3], out[1::3] = a[0::2], a[1::2]

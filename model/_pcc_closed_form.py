@@ -1,4 +1,4 @@
-"""Closed-form section integrals of the planar PCC Lagrangian (MODEL.md section 3), compiled.
+"""Closed-form section integrals of the planar PCC Lagrangian (docs/MODEL.md section 3), compiled.
 
 The same model as the Gauss-Legendre kernels of :mod:`._pcc_kernels` (which stay the reference
 this module is tested against), with the integrals over each section's material coordinate
@@ -18,7 +18,7 @@ and their products), and each of them is an exact sum of the functions
 ``phi_p(z) = sum_j z^j/(j+p)!`` at ``z = +-i th`` (derived symbolically, see
 :func:`section_moments`): one sin/cos per section, no division by ``th``, exact at ``k = 0``.
 
-``C`` is the matrix of thesis (3.3) with ``C = sum m int J^T Jdot du`` (MODEL.md 3). Since
+``C`` is the matrix of thesis (3.3) with ``C = sum m int J^T Jdot du`` (docs/MODEL.md 3). Since
 ``Jdot y = d2p/dq2 [qd, y]`` is symmetric in ``(qd, y)``, ``C(q, qd) y`` is one sweep of the
 bilinear form; ``C qd`` is the velocity-product force of a Newton-Euler-like recursion.
 """
@@ -135,7 +135,7 @@ def section_moments(th: float):
 def elastic_section(s: float, k: float, p: np.ndarray) -> tuple[float, float, float, float]:
     """Extension force ``E_s``, bending forces ``B_s, B_k`` and elastic energy of one section
     with packed parameters ``p``: the gradient of ``1/2 ke (s - s0)^2 + 1/2 (kb/s0) (s k)^2``
-    (MODEL.md 3, thesis (3.3))."""
+    (docs/MODEL.md 3, thesis (3.3))."""
     c = p[P_KB]
     ds = s - p[P_S0]
     return (p[P_KE] * ds, c * s * k * k, c * s * s * k,
@@ -153,7 +153,7 @@ def sweep(q: np.ndarray, x: np.ndarray, y: np.ndarray, pk: np.ndarray, mode: int
 
     Section ``i`` moves with the body rates ``xi = (V, Omega, sd, thd)`` (base velocity in the
     base frame, base angular rate, own rates). Its kinetic energy is ``m/2 xi^T S xi``
-    with ``S`` from the moments (MODEL.md 3, rotary inertia included), and a field of
+    with ``S`` from the moments (docs/MODEL.md 3, rotary inertia included), and a field of
     local accelerations ``A + B psi + C chi + D eta`` does the virtual work
     ``Re(conj(dV) fV) + dOmega (s Im f1 + tO) + ds Re f1 + dth (s Im f2 + tT)``. ``J (3, 2n)``
     is workspace: rows ``Re, Im`` of the Jacobian of the section base's position (in the

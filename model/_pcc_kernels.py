@@ -1,4 +1,4 @@
-"""Compiled kernels of the planar PCC model (MODEL.md section 3), shared by kinematics and dynamics.
+"""Compiled kernels of the planar PCC model (docs/MODEL.md section 3), shared by kinematics and dynamics.
 
 One routine, :func:`point_terms`, gives the world position, the Jacobian and its time
 derivative of any material point ``u in [0, 1]`` of section ``i`` of a planar
@@ -232,7 +232,7 @@ def lagrangian_terms(q: np.ndarray, qd: np.ndarray, mass: np.ndarray, inertia: n
     Gauss-Legendre quadrature over ``u``; return the gravitational potential.
 
     ``M = sum_i m_i int (J^T J + (r_i^2/4) j_th^T j_th) du``, ``C`` likewise with ``Jdot``,
-    ``G = -sum_i m_i int J^T g du``; ``inertia[i] = r_i^2/4`` (rotary inertia, MODEL.md 3).
+    ``G = -sum_i m_i int J^T g du``; ``inertia[i] = r_i^2/4`` (rotary inertia, docs/MODEL.md 3).
     """
     ndof = q.shape[0]
     n = ndof // 2
@@ -344,7 +344,7 @@ def mass_and_bias(q: np.ndarray, qd: np.ndarray, mass: np.ndarray, inertia: np.n
 def elastic_terms(q: np.ndarray, ke: np.ndarray, kb: np.ndarray, s0: np.ndarray,
                   B: np.ndarray, E: np.ndarray) -> float:
     """Bending ``B`` and extension ``E`` forces, the gradient of
-    ``V_e = sum 1/2 ke (s - s0)^2 + 1/2 (kb/s0) (s k)^2`` (MODEL.md 3); returns ``V_e``."""
+    ``V_e = sum 1/2 ke (s - s0)^2 + 1/2 (kb/s0) (s k)^2`` (docs/MODEL.md 3); returns ``V_e``."""
     n = q.shape[0] // 2
     v = 0.0
     for i in range(n):

@@ -1,4 +1,4 @@
-"""Compiled kernels of the spatial PCC model (MODEL.md section 3) in curvature-vector coordinates.
+"""Compiled kernels of the spatial PCC model (docs/MODEL.md section 3) in curvature-vector coordinates.
 
 Section ``i`` has the coordinates ``(s_i, kx_i, ky_i)``: its length and its curvature vector
 in its base frame (the tip frame of section ``i - 1``, propagated without torsion). The point
@@ -462,7 +462,7 @@ def _rotary(wr, ncol, qd, jw, jwd, om, tw, M, h, C, want_c) -> None:
 @njit(cache=True)
 def elastic_terms(q, ke, kb, s0, B, E) -> float:
     """Bending ``B`` and extension ``E``, the gradient of
-    ``V_e = sum 1/2 ke (s - s0)^2 + 1/2 (kb/s0) s^2 (kx^2 + ky^2)`` (MODEL.md 3); returns ``V_e``."""
+    ``V_e = sum 1/2 ke (s - s0)^2 + 1/2 (kb/s0) s^2 (kx^2 + ky^2)`` (docs/MODEL.md 3); returns ``V_e``."""
     n = q.shape[0] // 3
     v = 0.0
     for i in range(n):

@@ -1,6 +1,6 @@
 """Pneumatic actuation of the planar PCC arm: three extensor actuators per section.
 
-Geometry (MODEL.md section 3): actuator ``j`` of a section sits at angle ``psi_j`` around
+Geometry (docs/MODEL.md section 3): actuator ``j`` of a section sits at angle ``psi_j`` around
 the cross-section, at radius ``d`` from the backbone, ``psi = 0, 2pi/3, 4pi/3`` with
 ``psi = 0`` in the bending plane on the +X side; its length is ``l_j = s (1 - k d cos psi_j)``.
 By virtual work, actuator forces ``f`` (pushing, ``f_j >= 0``) produce the generalized forces

@@ -2,8 +2,8 @@
 
 Thesis (28): ``tau = M(q) qdd + V(q, qd) qd + G(q) + B(q) + E(q)`` in the thesis ordering
 ``[s1, s2, s3, k1, k2, k3]``; :class:`AppendixDModel` converts to and from the interleaved
-``[s1, k1, s2, k2, s3, k3]`` of the rest of the package at its interface (MODEL.md 1). It is
-not the default simulator (MODEL.md 4): the print has wrong units, a bending vector that is not
+``[s1, k1, s2, k2, s3, k3]`` of the rest of the package at its interface (docs/MODEL.md 1). It is
+not the default simulator (docs/MODEL.md 4): the print has wrong units, a bending vector that is not
 the gradient of any potential, and ``1/k`` factors everywhere. It is kept, clearly labelled, so
 that results can be compared with the literature model.
 
@@ -173,7 +173,7 @@ def k_entries(s1, s2, s3, k1, k2, k3, m, sin: Callable = np.sin, cos: Callable =
 
     Units as printed (``m/s`` a mass per length, lengths in m, curvatures in 1/m): the
     ``s``-``s`` entries come out in kg m^2 and the ``s``-``k`` entries mostly in kg m^3, where
-    a kinetic energy needs kg and kg m^2 (MODEL.md 4); some entries mix terms of different
+    a kinetic energy needs kg and kg m^2 (docs/MODEL.md 4); some entries mix terms of different
     units (see ``benchmarks/appendix_d_report.py``). No term is rescaled here."""
     r = r_functions(s1, s2, s3, k1, k2, k3, sin, cos)
     ms = m / (s1 + s2 + s3)
@@ -289,7 +289,7 @@ def gravity_terms(s1, s2, s3, k1, k2, k3, m, g, sin: Callable = np.sin, cos: Cal
 
 def bending_terms(s1, s2, s3, k1, k2, k3, kb) -> list:
     """``B1 .. B6`` (118)-(123) as printed (not the gradient of any potential, and
-    ``B1 = kb1 pi^2/2 + ...`` at zero curvature, MODEL.md 4); ``kb`` the print's ``k_bi`` [N]."""
+    ``B1 = kb1 pi^2/2 + ...`` at zero curvature, docs/MODEL.md 4); ``kb`` the print's ``k_bi`` [N]."""
     pi = math.pi
     S1, S2, S3 = s1, s1 + s2, s1 + s2 + s3
 

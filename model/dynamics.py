@@ -1,4 +1,4 @@
-"""Planar piecewise-constant-curvature (PCC) Lagrangian dynamics, MODEL.md section 3.
+"""Planar piecewise-constant-curvature (PCC) Lagrangian dynamics, docs/MODEL.md section 3.
 
 Equations of motion in the form of thesis (3.3)::
 
@@ -83,7 +83,7 @@ def _is_state(x: object, n: int) -> bool:
 
 
 class PlanarPCC:
-    """The planar n-section PCC arm of MODEL.md section 3 (default: 3 OctArm-like sections).
+    """The planar n-section PCC arm of docs/MODEL.md section 3 (default: 3 OctArm-like sections).
 
     Args:
         params: physical parameters (default: ``configs/model/octarm.yaml``).

@@ -1,4 +1,4 @@
-"""Physical parameters of the planar PCC arm (MODEL.md section 3), validated on construction.
+"""Physical parameters of the planar PCC arm (docs/MODEL.md section 3), validated on construction.
 
 Per-section arrays have shape ``(n,)``; per-DOF arrays follow the interleaved order
 ``q = [s1, k1, s2, k2, ...]`` of thesis (3.24) and have shape ``(2n,)``.

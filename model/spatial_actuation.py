@@ -1,5 +1,5 @@
 """Pneumatic actuation of the spatial PCC arm: three extensors per section drive both bending
-components (the OctArm's 9 pressure regulators, thesis 3.4, 5.6; MODEL.md section 3).
+components (the OctArm's 9 pressure regulators, thesis 3.4, 5.6; docs/MODEL.md section 3).
 
 Geometry: actuator ``j`` of a section sits at ``psi_j = 0, 2pi/3, 4pi/3`` around the
 cross-section, at radius ``d``, ``psi`` measured in the section's torsion-free base frame

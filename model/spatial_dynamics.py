@@ -1,4 +1,4 @@
-"""Spatial piecewise-constant-curvature (PCC) Lagrangian dynamics, MODEL.md section 3.
+"""Spatial piecewise-constant-curvature (PCC) Lagrangian dynamics, docs/MODEL.md section 3.
 
 The planar model of :mod:`octarm_gym.model.dynamics` with 3-D material points: uniform mass
 over each section's material coordinate ``u``, extension ``1/2 ke (s - s0)^2``, bending
@@ -14,7 +14,7 @@ vector in its base frame, propagated without torsion (``Rz(Phi) Ry(k s) Rz(-Phi)
 coordinates ``M`` is regular at ``k = 0``; in the thesis's ``(s, k, phi)`` it is singular there
 (the ``phi`` column of the Jacobian vanishes). :func:`from_thesis` and :func:`to_thesis`
 convert exactly to and from the thesis's ``q = [s1, k1, phi1, ...]`` (thesis (3.2)), whose
-``phi_i`` is relative to the previous section's rotated frame (MODEL.md section 2):
+``phi_i`` is relative to the previous section's rotated frame (docs/MODEL.md section 2):
 ``Phi_i = phi_1 + ... + phi_i``. ``ky = 0`` with gravity in the X-Z plane is exactly
 :class:`~octarm_gym.model.dynamics.PlanarPCC` with ``k = kx``.
 """
@@ -70,7 +70,7 @@ def rotate_about_base(x: np.ndarray, angle: float | np.ndarray) -> np.ndarray:
 
 # ---------------------------------------------------------------- the model
 class SpatialPCC(LagrangianModel):
-    """The spatial n-section PCC arm of MODEL.md section 3 in coordinates ``(s, kx, ky)``.
+    """The spatial n-section PCC arm of docs/MODEL.md section 3 in coordinates ``(s, kx, ky)``.
 
     Args:
         params: the per-section physical parameters (default ``configs/model/octarm.yaml``);

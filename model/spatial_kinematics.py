@@ -1,4 +1,4 @@
-"""Spatial n-section PCC forward kinematics, thesis (2.15), (2.19), (2.21) (MODEL.md section 2).
+"""Spatial n-section PCC forward kinematics, thesis (2.15), (2.19), (2.21) (docs/MODEL.md section 2).
 
 Configuration ``q = [s1, k1, phi1, s2, k2, phi2, ...]`` (thesis (3.2)), shape ``(..., 3n)``.
 The chain is the thesis's, with *relative* bending-plane angles (no ``Rz(-phi)`` after a
@@ -282,9 +282,9 @@ def to_curvature_vector(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(s, kx, ky)`` per section, each ``(..., n)``: ``kx = k cos Phi``, ``ky = k sin Phi``.
 
-    MODEL.md section 3: coordinates in which the spatial model is regular at ``k = 0``.
+    docs/MODEL.md section 3: coordinates in which the spatial model is regular at ``k = 0``.
     With ``absolute=True`` (default) ``Phi_i = phi_1 + ... + phi_i`` is the bending-plane
-    angle of the torsion-free composition ``Rz(Phi) Ry(th) Rz(-Phi)`` (MODEL.md section 2),
+    angle of the torsion-free composition ``Rz(Phi) Ry(th) Rz(-Phi)`` (docs/MODEL.md section 2),
     so ``(s, kx, ky)`` determines the shape and the tip is a smooth function of it.
     ``absolute=False`` uses the thesis's relative ``phi_i`` literally; those coordinates do
     not determine the shape downstream of a section whose ``k`` changes sign or vanishes.

@@ -1,4 +1,4 @@
-"""The printed Appendix D model (MODEL.md 4): what must hold of its transcription, and the
+"""The printed Appendix D model (docs/MODEL.md 4): what must hold of its transcription, and the
 documented ways in which the print itself fails."""
 
 from __future__ import annotations
@@ -135,9 +135,9 @@ def test_gravity_is_the_gradient_of_its_printed_potential():
 
 
 def test_extension_matches_planar_and_bending_does_not(params):
-    """E (124)-(127) is PlanarPCC's extension force exactly (MODEL.md 3). The printed bending
+    """E (124)-(127) is PlanarPCC's extension force exactly (docs/MODEL.md 3). The printed bending
     terms are not a gradient (dB1/dk1 != dB4/ds1) and B1 = kb1 pi^2/2 at zero curvature, where
-    PlanarPCC's bending forces vanish (MODEL.md 4)."""
+    PlanarPCC's bending forces vanish (docs/MODEL.md 4)."""
     model, pcc = AppendixDModel(params), PlanarPCC(params)
     rng = np.random.default_rng(5)
     Q = random_q(rng, params, 10)

@@ -1,4 +1,4 @@
-"""Planar PCC Lagrangian (MODEL.md 3): structure, energy, round trips, quadrature."""
+"""Planar PCC Lagrangian (docs/MODEL.md 3): structure, energy, round trips, quadrature."""
 
 from __future__ import annotations
 
@@ -86,7 +86,7 @@ def test_elastic_forces_vanish_at_rest(arm, params):
 
 
 # ------------------------------------------------------------------ closed-form statics
-# MODEL.md 3: V_i = 1/2 ke (s - s0)^2 + 1/2 (kb/s0) (s k)^2. Couples C_j at the section tips do
+# docs/MODEL.md 3: V_i = 1/2 ke (s - s0)^2 + 1/2 (kb/s0) (s k)^2. Couples C_j at the section tips do
 # the work W = sum_j C_j Theta_j, Theta_j = sum_{i<=j} s_i k_i (the tangent angle at tip j);
 # their generalized forces are tau = dW/dq, written out here by hand, never from the model's
 # potential: dW/ds_i = k_i M_i, dW/dk_i = s_i M_i, M_i = sum_{j>=i} C_j. A static equilibrium
@@ -172,7 +172,7 @@ def test_the_closed_form_statics_tell_other_bending_energies_apart():
 
 @pytest.mark.parametrize("gravity", [[0.0, 0.0], [0.0, -9.81]])
 def test_energy_conserved_unforced_undamped(params, gravity):
-    """Relative energy drift < 1e-6 over 1 s with RK4 at 0.1 ms (MODEL.md 3)."""
+    """Relative energy drift < 1e-6 over 1 s with RK4 at 0.1 ms (docs/MODEL.md 3)."""
     arm = PlanarPCC(params.replace(gravity=gravity))
     q0 = np.array([0.35, 1.0, 0.35, 2.0, 0.4, 3.0])
     qd0 = np.array([0.05, 0.5, -0.05, 1.0, 0.05, -1.0])

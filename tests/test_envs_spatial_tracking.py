@@ -53,7 +53,7 @@ def test_layout_attributes_and_info():
 
 
 def test_planar_trajectory_reproduces_config_tracking_in_the_xz_plane():
-    """With ky = 0 and planar forces, SpatialPCC is PlanarPCC (MODEL.md section 3): the same
+    """With ky = 0 and planar forces, SpatialPCC is PlanarPCC (docs/MODEL.md section 3): the same
     states and errors step by step, to rounding (each observation channel's entries
     ``s, kx`` against the planar ``s, k``, and ``ky = 0``)."""
     planar = gym.make("OctArm/ConfigTracking-v0", trajectory="thesis_sim", init_offset=0.0)

@@ -1,4 +1,4 @@
-"""Spatial PCC Lagrangian in curvature-vector coordinates (MODEL.md 3): structure, energy,
+"""Spatial PCC Lagrangian in curvature-vector coordinates (docs/MODEL.md 3): structure, energy,
 finite differences, k = 0, the planar reduction, rotation invariance, conversions."""
 
 from __future__ import annotations
@@ -206,7 +206,7 @@ XD0 = np.array([0.05, 0.5, -0.3, -0.05, 1.0, 0.6, 0.05, -1.0, 0.8])
 
 @pytest.mark.parametrize("gravity, rotary", [([0.0, 0.0, 0.0], False), ([0.8, -2.0, -9.81], True)])
 def test_energy_conserved_unforced_undamped(params, gravity, rotary):
-    """Relative energy drift < 1e-8 over 1 s with RK4 at 0.1 ms (MODEL.md 3)."""
+    """Relative energy drift < 1e-8 over 1 s with RK4 at 0.1 ms (docs/MODEL.md 3)."""
     arm = SpatialPCC(params.replace(**ROTARY) if rotary else params, gravity=gravity)
     e0 = arm.energy(X0, XD0)
     x, xd, status = arm.step(X0, XD0, np.zeros(9), dt=1e-4, n_steps=10_000)

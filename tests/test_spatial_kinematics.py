@@ -176,7 +176,7 @@ def test_appendix_c_single_section_jacobian_and_orthogonality() -> None:
     np.testing.assert_allclose(Jk[big], ref_k, atol=1e-13)
     ref_p = np.stack([-np.sin(pb), np.cos(pb), 0 * pb], -1) * ((1 - np.cos(tb)) / kb)[:, None]
     np.testing.assert_allclose(Jp[big], ref_p, atol=1e-13)
-    # the phi column vanishes for a straight single section (MODEL.md section 3)
+    # the phi column vanishes for a straight single section (docs/MODEL.md section 3)
     np.testing.assert_array_equal(Jp[k == 0], 0.0)
 
 

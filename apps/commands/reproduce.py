@@ -45,7 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="shorter simulations (a smoke test of the figures, not the numbers)")
     parser.add_argument("--model", choices=MODELS, default="pcc",
                         help="plant and nominal model of the chapter 3 runs: 'pcc' (default, "
-                        "MODEL.md 3) or 'appendix_d' (the thesis's printed Appendix D model)")
+                        "docs/MODEL.md 3) or 'appendix_d' (the thesis's printed Appendix D model)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 

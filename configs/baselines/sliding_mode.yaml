@@ -5,7 +5,7 @@ eta: [1.0, 2.5, 0.15, 1.1, 0.7, 3.0]      # N (lengths), N*m^2 (curvatures), mar
 # switching gain K_i = delta |[M_hat qdd_r + N_hat qd_r + G_hat + B_hat + E_hat]_i| + eta_i:
 # the model error of (3.22) bounded by an assumed relative parameter uncertainty delta
 delta: 0.25
-form: proof              # "proof": N_hat qd_r (MODEL.md section 5); "printed": N_hat qd as in (3.9)
+form: proof              # "proof": N_hat qd_r (docs/MODEL.md section 5); "printed": N_hat qd as in (3.9)
 # null: sgn(r) (the thesis); a width phi (number or one per DOF, units of r); or "auto":
 # phi = boundary_layer_factor * control_dt * |M_hat^-1| K, the sampled controller's band.
 # With null the default arm's light curvature DOFs make the sampled sgn chatter at 1 kHz

@@ -1,4 +1,4 @@
-# Default OctArm-like planar 3-section arm (MODEL.md section 3). The thesis gives no
+# Default OctArm-like planar 3-section arm (docs/MODEL.md section 3). The thesis gives no
 # masses or stiffnesses; these are chosen to be physically plausible for a pneumatic
 # McKibben arm of the OctArm's size (about 1.1 m long, tapered from a ~0.1 m base):
 #  - masses taper base -> tip (1.2, 0.8, 0.5 kg: rubber, braid, end plates, air lines).

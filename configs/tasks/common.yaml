@@ -46,7 +46,7 @@ mismatch_default: {mass: [0.8, 1.2], ke: [0.8, 1.2], kb: [0.8, 1.2]}
 # Pneumatic actuation (actuation="pneumatic"): per section three extensor actuators at
 # psi = 0, 120, 240 deg around the cross-section (psi = 0 in the bending plane, on the +X
 # side), at radius d from the backbone; actuator length l_j = s (1 - k d cos psi_j)
-# (MODEL.md section 3). Force f_j = area * p_j, pushing only (p_j in [0, p_max]).
+# (docs/MODEL.md section 3). Force f_j = area * p_j, pushing only (p_j in [0, p_max]).
 # The model's rest shape s0 is the shape at the bias pressure p_bias in all three actuators:
 # generalized force tau = A(q)^T (f - f_bias), which is zero at the bias for every q.
 # Pressures follow the command with a first-order lag (valve + hose + bladder volume).
