@@ -1,63 +1,53 @@
-"""An in-process link to a lockstep :class:`~octarm_gym.hardware.emulator.Emulator`: no
-sockets, no threads, no wall clock.
+"""The host side of a link to the rig, as an interface: :class:`Transport` (``send(Command)``,
+``poll(timeout) -> (states, n_rejected)``, ``close()``, rejected packets counted by reason).
 
-:meth:`InProcessLink.send` hands the command to the emulator, which answers at once (one
-control period later in rig time); :meth:`InProcessLink.poll` returns that answer, or nothing
-at once when a fault (loss, a stall) swallowed it. A run over it is a pure function of its
-inputs and seeds, whatever the machine's load: the tests use it, with the same emulator,
-supervisor and env as a deploy over UDP.
+The transports implement it: ``udp://`` and ``tcp://`` in :mod:`.transport`, ``quanser://`` in
+:mod:`.quanser`; :func:`~octarm_gym.hardware.transport.open_transport` picks one by URI. Its
+own module, so an implementation does not import the module that chooses among them.
 """
 
 from __future__ import annotations
 
-from octarm_gym.hardware.emulator import Emulator
-from octarm_gym.hardware.protocol import Command, State
-from octarm_gym.hardware.transport import Server, Transport
+from collections import Counter
+from collections.abc import Callable
+
+from octarm_gym.hardware.protocol import Command, ProtocolError, State, decode_state
+
+__all__ = ["Transport"]
 
 
-class _QueueServer(Server):
-    """The emulator's side of the link: commands in, encoded states out, in memory."""
+class Transport:
+    """Host side of a link: sends commands, receives states."""
+
+    uri = ""
 
     def __init__(self) -> None:
-        super().__init__()
-        self.commands: list[Command] = []
-        self.states: list[bytes] = []
+        self.rejected: Counter[str] = Counter()
+        self.sent = 0
+        self.received = 0
 
-    def poll(self, timeout: float) -> tuple[list[Command], int]:
-        cmds, self.commands = self.commands, []
-        return cmds, 0
+    def send(self, cmd: Command) -> None:  # pragma: no cover - interface
+        raise NotImplementedError
 
-    def send(self, data: bytes) -> None:
-        self.states.append(data)
+    def poll(self, timeout: float) -> tuple[list[State], int]:  # pragma: no cover - interface
+        raise NotImplementedError
 
-    def close(self) -> None:
-        self.commands.clear()
+    def close(self) -> None:  # pragma: no cover - interface
+        raise NotImplementedError
 
-
-class InProcessLink(Transport):
-    """The host side of ``emulator`` (lockstep mode), called synchronously."""
-
-    def __init__(self, emulator: Emulator) -> None:
-        super().__init__()
-        if emulator.period is None:
-            raise ValueError("an in-process link needs a lockstep emulator (lockstep_hz)")
-        emulator.server.close()  # the socket it opened is not used
-        self.server = _QueueServer()
-        emulator.server = self.server
-        self.emulator = emulator
-        self.uri = "inprocess://lockstep"
-
-    def send(self, cmd: Command) -> None:
-        self.server.commands.append(cmd)
-        self.sent += 1
-        self.emulator.handle_commands()
-
-    def poll(self, timeout: float) -> tuple[list[State], int]:
-        packets, self.server.states = self.server.states, []
-        return self._decode(packets)
-
-    def close(self) -> None:
-        self.server.close()
-
-
-__all__ = ["InProcessLink"]
+    def _decode(self, packets: list[bytes],
+                parse: Callable[[bytes], State | None] = decode_state) -> tuple[list[State], int]:
+        """The states ``parse`` finds in ``packets`` (plain packets by default, e.g. of an
+        in-process link) and the number rejected, counted by reason."""
+        out, bad = [], 0
+        for data in packets:
+            try:
+                state = parse(data)
+            except ProtocolError as exc:
+                self.rejected[exc.reason] += 1
+                bad += 1
+                continue
+            if state is not None:
+                out.append(state)
+        self.received += len(out)
+        return out, bad

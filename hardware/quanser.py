@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from octarm_gym.hardware.calibration import Calibration, load_calibration
+from octarm_gym.hardware.link import Transport
 from octarm_gym.hardware.protocol import (
     N_CHANNELS,
     NO_COMMAND,
@@ -41,7 +42,6 @@ from octarm_gym.hardware.protocol import (
     State,
     Status,
 )
-from octarm_gym.hardware.transport import Transport
 
 logger = logging.getLogger(__name__)
 NOT_INSTALLED = ("the quanser:// transport needs Quanser's Python HIL API (quanser.hardware), "

@@ -43,6 +43,7 @@ from octarm_gym.hardware.auth import (
     load_key,
 )
 from octarm_gym.hardware.calibration import load_calibration
+from octarm_gym.hardware.link import Transport
 from octarm_gym.hardware.protocol import (
     COMMAND_SIZE,
     STATE_SIZE,
@@ -91,43 +92,6 @@ def parse_bind(bind: str) -> tuple[str, int]:
     if not sep or not host or not 0 <= p < 65536:
         raise ValueError(f"--bind must be HOST:PORT, e.g. 127.0.0.1:5005, got {bind!r}")
     return host, p
-
-
-class Transport:
-    """Host side of a link: sends commands, receives states."""
-
-    uri = ""
-
-    def __init__(self) -> None:
-        self.rejected: Counter[str] = Counter()
-        self.sent = 0
-        self.received = 0
-
-    def send(self, cmd: Command) -> None:  # pragma: no cover - interface
-        raise NotImplementedError
-
-    def poll(self, timeout: float) -> tuple[list[State], int]:  # pragma: no cover - interface
-        raise NotImplementedError
-
-    def close(self) -> None:  # pragma: no cover - interface
-        raise NotImplementedError
-
-    def _decode(self, packets: list[bytes],
-                parse: Callable[[bytes], State | None] = decode_state) -> tuple[list[State], int]:
-        """The states ``parse`` finds in ``packets`` (plain packets by default, e.g. of an
-        in-process link) and the number rejected, counted by reason."""
-        out, bad = [], 0
-        for data in packets:
-            try:
-                state = parse(data)
-            except ProtocolError as exc:
-                self.rejected[exc.reason] += 1
-                bad += 1
-                continue
-            if state is not None:
-                out.append(state)
-        self.received += len(out)
-        return out, bad
 
 
 def _wait(sock: socket.socket, timeout: float) -> bool:
