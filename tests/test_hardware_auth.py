@@ -13,7 +13,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hardware_helpers import TASK, thesis_start
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -46,6 +45,7 @@ from octarm_gym.hardware.protocol import (
 )
 from octarm_gym.hardware.transport import open_transport
 
+TASK = "OctArm/ConfigTracking-v0"
 KEY = bytes(range(32))
 OTHER_KEY = bytes(range(1, 33))
 RATE = 500
@@ -339,8 +339,7 @@ def _run_command_frame(channel_key: bytes, session_id: bytes, fseq: int) -> byte
 
 @pytest.fixture
 def lockstep_udp():
-    emu = Emulator(EmulatorConfig.load(), lockstep_hz=RATE, initial_q=thesis_start(),
-                   key=KEY).start()
+    emu = Emulator(EmulatorConfig.load(), lockstep_hz=RATE, key=KEY).start()
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.connect(emu.address)
     try:
@@ -381,8 +380,7 @@ def test_the_emulator_drops_forged_replayed_and_previous_session_frames(lockstep
 
 
 def test_a_second_tcp_connection_with_a_wrong_key_cannot_cut_the_host_off():
-    with Emulator(EmulatorConfig.load(), scheme="tcp", lockstep_hz=RATE,
-                  initial_q=thesis_start(), key=KEY) as emu:
+    with Emulator(EmulatorConfig.load(), scheme="tcp", lockstep_hz=RATE, key=KEY) as emu:
         env, _ = _env(emu)
         with socket.create_connection(emu.address, timeout=5.0) as sock:
             session = emu.server.session.current.session_id
