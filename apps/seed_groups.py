@@ -13,21 +13,21 @@ Layout: the group is one run folder of ``octarm train`` (``runs/<config>/<timest
 ``summary.json`` is written when the group starts and rewritten (atomically) each time a
 seed's training ends, so an interrupted group still says which seeds finished.
 ``octarm leaderboard --runs <group>/*`` (or ``--runs <group>``) ranks every seed and adds
-the spread across seeds (:mod:`octarm_gym.apps.leaderboard.seed_spread`).
+the spread across seeds (:mod:`octarm_gym.evaluation.seed_spread`).
 """
 
 from __future__ import annotations
 
-import math
 import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from octarm_gym.evaluation.numbers import format_number, spread
 from octarm_gym.files import atomic_write_text, write_json
 
 __all__ = ["SUMMARY", "SUMMARY_MD", "GROUP_KIND", "parse_seeds", "read_summary", "seed_dir_name", "is_group",
-           "group_runs", "group_of", "spread", "summarize_group", "write_summary"]
+           "group_runs", "group_of", "format_number", "spread", "summarize_group", "write_summary"]
 
 SUMMARY = "summary.json"
 SUMMARY_MD = "summary.md"
@@ -99,18 +99,6 @@ def group_of(run_dir: str | Path) -> Path | None:
     return p.parent if is_group(p.parent) else None
 
 
-def spread(values: Sequence[float]) -> dict[str, Any]:
-    """``mean``, ``std`` (sample, ddof 1; None for one value), ``min``, ``max``, ``n`` of the
-    finite values."""
-    xs = [float(v) for v in values if v is not None and math.isfinite(float(v))]
-    n = len(xs)
-    if n == 0:
-        return {"mean": None, "std": None, "min": None, "max": None, "n": 0}
-    mean = math.fsum(xs) / n
-    std = math.sqrt(math.fsum((x - mean) ** 2 for x in xs) / (n - 1)) if n > 1 else None
-    return {"mean": mean, "std": std, "min": min(xs), "max": max(xs), "n": n}
-
-
 def summarize_group(config: str, seeds: Sequence[int],
                     runs: Mapping[int, Mapping[str, Any]]) -> dict[str, Any]:
     """The summary of a group: ``runs`` maps a seed to what its job returned (``status``,
@@ -130,13 +118,6 @@ def summarize_group(config: str, seeds: Sequence[int],
     return {"kind": GROUP_KIND, "config": config, "seeds": list(seeds),
             "complete": done == len(rows), "finished": done, "runs": rows,
             "final_evaluation": finals}
-
-
-def format_number(x: Any) -> str:
-    """A number for a table: 4 significant digits, ``-`` for None or a non-finite value."""
-    if x is None or (isinstance(x, float) and not math.isfinite(x)):
-        return "-"
-    return f"{x:.4g}"
 
 
 def markdown(summary: Mapping[str, Any]) -> str:

@@ -9,7 +9,7 @@ with a distribution::
     gamma: {type: categorical, choices: [0.95, 0.98, 0.99]}
 
 A trial is one training of the config with the sampled values (:func:`~octarm_gym.apps.
-commands.train.train_job`, the code of ``octarm train``), scored by its final evaluation on
+training_job.train_job`, the code of ``octarm train``), scored by its final evaluation on
 the leaderboard's episodes (``--metric``, default the mean return, its direction from the
 leaderboard's metrics). Optuna's TPE sampler chooses the values; this module writes no
 search algorithm of its own:

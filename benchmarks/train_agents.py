@@ -30,10 +30,11 @@ from octarm_gym.agents.config import agent_config_names, load_agent_config
 from octarm_gym.agents.run_dir import RunDir
 from octarm_gym.apps.leaderboard.config import load_config
 from octarm_gym.apps.leaderboard.policies import default_registry
-from octarm_gym.apps.leaderboard.report import collect_metadata, summarize_results, write_outputs
+from octarm_gym.apps.leaderboard.report import collect_metadata, write_outputs
 from octarm_gym.apps.leaderboard.runner import build_plan, run_episodes
 from octarm_gym.apps.leaderboard.training_eval import choose_task
 from octarm_gym.apps.leaderboard.user_policies import trained_entry
+from octarm_gym.evaluation.ranking import summarize_results
 from octarm_gym.files import atomic_write_text
 
 SCENARIOS = ("nominal", "mismatch", "pneumatic")

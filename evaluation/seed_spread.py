@@ -13,8 +13,8 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
-from octarm_gym.apps.leaderboard.metrics import KEY_METRICS, METRICS
-from octarm_gym.apps.seed_groups import format_number, spread
+from octarm_gym.evaluation.metrics import KEY_METRICS, METRICS
+from octarm_gym.evaluation.numbers import format_number, spread
 
 __all__ = ["seed_group_rows", "seed_group_markdown", "print_seed_groups"]
 

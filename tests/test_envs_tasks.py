@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import octarm_gym.apps.leaderboard.metrics as metrics
 import octarm_gym.baselines.base as baselines_base
 import octarm_gym.envs.config as env_config
+import octarm_gym.evaluation.metrics as metrics
 from octarm_gym.envs.reach import ReachCore
 from octarm_gym.envs.self_motion import SelfMotionCore
 from octarm_gym.envs.spatial_tracking import SpatialTrackingCore

@@ -2,7 +2,8 @@
 also the lazy ones inside functions): arrows only run downward.
 
     utilities (octarm_gym.config, octarm_gym.files, octarm_gym.registration and the task
-    table octarm_gym.envs.tasks) <- model <- envs <- baselines <- agents, hardware <- apps
+    table octarm_gym.envs.tasks) <- model <- envs <- evaluation <- baselines <- agents,
+    hardware <- apps
 
 And the packages above the envs meet other packages' objects only through public names: no
 ``obj._private`` attribute and no ``from ... import _private`` across packages.
@@ -36,7 +37,8 @@ def _package_dirs() -> dict[str, Path]:
 FOLDERS = _package_dirs()
 # layer -> its rank; a module may import its own rank or lower
 LAYERS = {
-    "util": 0, "model": 1, "envs": 2, "baselines": 3, "agents": 4, "hardware": 4, "apps": 5,
+    "util": 0, "model": 1, "envs": 2, "evaluation": 3, "baselines": 4, "agents": 5,
+    "hardware": 5, "apps": 6,
 }
 # layers of one rank that must not import each other
 INDEPENDENT = [("agents", "hardware")]

@@ -15,10 +15,10 @@ from rich.console import Console
 
 from octarm_gym.apps import cli, run_dirs
 from octarm_gym.apps.commands import leaderboard as command
-from octarm_gym.apps.leaderboard import report
 from octarm_gym.apps.leaderboard.config import parse_config
 from octarm_gym.apps.leaderboard.runner import build_plan, run_episodes
 from octarm_gym.apps.run_dirs import resolve_latest
+from octarm_gym.evaluation.ranking import summarize_results
 
 
 def plan_for(registry=None, **select):
@@ -134,7 +134,7 @@ def test_termination_with_reason_is_a_failure():
     assert runaway.metrics["failure_reason"].startswith("left limits: q")
     assert runaway.metrics["steps"] < 200
     assert not zero.failed and zero.metrics["steps"] == 200
-    rows = report.summarize_results(build_plan(cfg, registry), out.results)
+    rows = summarize_results(build_plan(cfg, registry), out.results)
     assert [r["policy"] for r in rows] == ["zero", "runaway"]  # failures rank last
     assert rows[1]["failures"] == {"left limits": 1}
 

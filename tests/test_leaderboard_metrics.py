@@ -1,4 +1,4 @@
-"""octarm_gym.apps.leaderboard.metrics on hand-made episodes with known answers."""
+"""octarm_gym.evaluation.metrics on hand-made episodes with known answers."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from octarm_gym.apps.leaderboard.metrics import (
+from octarm_gym.evaluation.metrics import (
     aggregate,
     bootstrap_ci,
     chattering_index,

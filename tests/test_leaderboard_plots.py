@@ -11,6 +11,7 @@ from rich.console import Console
 from octarm_gym.apps.leaderboard import report
 from octarm_gym.apps.leaderboard.config import parse_config
 from octarm_gym.apps.leaderboard.runner import EpisodeResult, build_plan, run_episodes
+from octarm_gym.evaluation.ranking import summarize_results
 
 
 def teleop_run(seeds):
@@ -29,7 +30,7 @@ def one_seed():
     for r in results:  # the failing policy looks better on the ranking metric
         if r.policy == "runaway":
             r.metrics["rms_e2"] = 1e-6
-    return plan, results, report.summarize_results(plan, results)
+    return plan, results, summarize_results(plan, results)
 
 
 def test_ranking_header_says_failure_rate_first_and_the_order_follows_it(one_seed):
@@ -71,7 +72,7 @@ def test_bar_chart_marks_failures_and_has_no_error_bars_for_one_episode(one_seed
 
 def test_bar_chart_error_bars_with_several_episodes():
     plan, results = teleop_run([0, 1])
-    rows = report.summarize_results(plan, results)
+    rows = summarize_results(plan, results)
     ax = report.bar_chart("teleop", "rms_e2", rows, ["nominal"], ["zero", "runaway"]).axes[0]
     (bars,) = [c for c in ax.collections if isinstance(c, LineCollection)]
     assert len(bars.get_segments()) == 2

@@ -264,7 +264,7 @@ def test_an_interrupted_reproduce_keeps_latest(tmp_path, monkeypatch, capsys):
 
 
 def test_nan_count_reads_the_envs_flag():
-    from octarm_gym.apps.leaderboard.metrics import episode_metrics
+    from octarm_gym.evaluation.metrics import episode_metrics
 
     infos = [{"tau": np.zeros(6), "config_error": np.zeros(6), "action_nonfinite": flag}
              for flag in (True, False, np.array([True]))]

@@ -1,4 +1,4 @@
-"""The one rollout of the applications (``octarm_gym.apps.rollout``), used by the leaderboard
+"""The one rollout of the applications (``octarm_gym.evaluation.rollout``), used by the leaderboard
 and the thesis reproductions alike; on the fakes of leaderboard_fakes (no physics)."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from leaderboard_fakes import FlakyPolicy, RandomPolicy, ZeroPolicy
 
 from octarm_gym.apps.leaderboard import runner
 from octarm_gym.apps.reproduce import chapter3, chapter4, chapter5
-from octarm_gym.apps.rollout import Rollout, rollout
+from octarm_gym.evaluation.rollout import Rollout, rollout
 
 
 def fake_env(seconds=0.1):

@@ -9,10 +9,10 @@ import sys
 from pathlib import Path
 
 import gymnasium as gym
+from test_layers import package_modules
 
 import octarm_gym  # noqa: F401  (registers the envs)
 from octarm_gym.envs.tasks import BY_FAMILY, ENV_IDS, RIG_IDS, TASK_SPECS, task_spec
-from test_layers import package_modules
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -60,8 +60,8 @@ def test_every_row_is_registered_and_builds_its_core() -> None:
 def test_the_users_read_the_table() -> None:
     from octarm_gym.agents.config import ENV_FAMILIES, env_family
     from octarm_gym.apps.commands.deploy import TASK_IDS
-    from octarm_gym.apps.leaderboard.metrics import KEY_METRICS, TASK_METRICS, metric_names
     from octarm_gym.envs.config import TASK_FILES, TASKS
+    from octarm_gym.evaluation.metrics import KEY_METRICS, TASK_METRICS, metric_names
 
     assert ENV_FAMILIES == {s.id: s.family for s in TASK_SPECS}
     assert env_family("OctArm/SpatialTracking-v0") == "spatial_tracking"

@@ -146,10 +146,10 @@ def _sigterm_as_interrupt():
 
 def run(args: argparse.Namespace) -> int:
     from octarm_gym.apps.commands.identify import model_file_option
-    from octarm_gym.apps.leaderboard.metrics import episode_metrics
     from octarm_gym.apps.leaderboard.policies import default_registry
     from octarm_gym.apps.leaderboard.user_policies import policy_entry
     from octarm_gym.apps.run_dirs import reserve_run_dir, update_latest
+    from octarm_gym.evaluation.metrics import episode_metrics
     from octarm_gym.files import write_json
     from octarm_gym.hardware.auth import load_key
     from octarm_gym.hardware.calibration import load_calibration

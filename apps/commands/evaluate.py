@@ -8,7 +8,7 @@ runs with a ``latest``), a seed group of ``octarm train --seeds`` (or a folder w
 (``computed_torque_pd``, ...) or ``module:callable`` (a factory ``callable(env, **overrides)
 -> policy``, see docs/INTERFACES.md). A seed group evaluates each seed's run and prints
 the spread across the seeds (mean, std, min, max;
-:mod:`~octarm_gym.apps.leaderboard.seed_spread`).
+:mod:`~octarm_gym.evaluation.seed_spread`).
 """
 
 from __future__ import annotations
@@ -124,10 +124,11 @@ def run(args: argparse.Namespace, console: Any = None) -> int:
 
     from octarm_gym.apps.leaderboard.config import load_config
     from octarm_gym.apps.leaderboard.policies import default_registry
-    from octarm_gym.apps.leaderboard.report import print_tables, summarize_results
+    from octarm_gym.apps.leaderboard.report import print_tables
     from octarm_gym.apps.leaderboard.runner import build_plan, run_episodes
-    from octarm_gym.apps.leaderboard.seed_spread import seed_group_rows
     from octarm_gym.apps.run_dirs import check_output_file
+    from octarm_gym.evaluation.ranking import summarize_results
+    from octarm_gym.evaluation.seed_spread import seed_group_rows
     from octarm_gym.files import write_json
 
     if console is None:
@@ -176,7 +177,7 @@ def run(args: argparse.Namespace, console: Any = None) -> int:
 
 def print_spread(group: dict[str, Any], console: Any) -> None:
     """The spread across a seed group's seeds of each metric of a
-    :func:`~octarm_gym.apps.leaderboard.seed_spread.seed_group_rows` row."""
+    :func:`~octarm_gym.evaluation.seed_spread.seed_group_rows` row."""
     from octarm_gym.apps.seed_groups import format_number as f
 
     console.print(f"seed group {group['group']} on {group['task']}/{group['scenario']}: "

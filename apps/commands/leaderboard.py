@@ -86,12 +86,12 @@ def run(args: argparse.Namespace, registry: Any = None, console: Any = None) -> 
         nonfinite_lines,
         partial_note,
         print_tables,
-        summarize_results,
         write_outputs,
     )
     from octarm_gym.apps.leaderboard.runner import build_plan, default_workers, run_episodes
     from octarm_gym.apps.leaderboard.user_policies import add_entries
     from octarm_gym.apps.run_dirs import LATEST, reserve_run_dir, resolve_latest, update_latest
+    from octarm_gym.evaluation.ranking import summarize_results
 
     if console is None:
         console = Console()
@@ -165,7 +165,7 @@ def run(args: argparse.Namespace, registry: Any = None, console: Any = None) -> 
     if not args.force and not partial:  # `latest`: the newest complete run
         update_latest(out)
     print_tables(plan, rows, console)
-    from octarm_gym.apps.leaderboard.seed_spread import print_seed_groups, seed_group_rows
+    from octarm_gym.evaluation.seed_spread import print_seed_groups, seed_group_rows
 
     print_seed_groups(seed_group_rows(plan, rows), console)
     for line in error_lines(rows):

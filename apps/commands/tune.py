@@ -82,10 +82,9 @@ def _check_space(make_config: Any, space: Any) -> None:
 def run(args: argparse.Namespace, console: Any = None) -> int:
     from octarm_gym.agents.config import load_agent_config
     from octarm_gym.apps.backends import backend_from_args
-    from octarm_gym.apps.commands.train import TrainJob, check_config, load_leaderboard, share_reference
-    from octarm_gym.apps.leaderboard.metrics import METRICS
     from octarm_gym.apps.leaderboard.training_eval import choose_task
     from octarm_gym.apps.run_dirs import reserve_run_dir, update_latest
+    from octarm_gym.apps.training_job import TrainJob, check_config, load_leaderboard, share_reference
     from octarm_gym.apps.tuning import (
         TRIALS_DIR,
         TrialRecord,
@@ -99,6 +98,7 @@ def run(args: argparse.Namespace, console: Any = None) -> int:
         trial_dir_name,
         yaml_text,
     )
+    from octarm_gym.evaluation.metrics import METRICS
 
     with user_input():  # everything checked before the first trial
         if not 1 <= args.trials <= MAX_TRIALS:
@@ -159,7 +159,7 @@ def run(args: argparse.Namespace, console: Any = None) -> int:
         def on_trial(number: int, values: dict[str, Any], rec: dict[str, Any] | None,
                      why: str | None) -> float | None:
             nonlocal done
-            from octarm_gym.apps.commands.train import run_record
+            from octarm_gym.apps.training_job import run_record
 
             run_dir = folder / TRIALS_DIR / trial_dir_name(number)
             if rec is None:
@@ -202,9 +202,9 @@ def run(args: argparse.Namespace, console: Any = None) -> int:
 
 
 def _run_trial(folder: str, job: Any) -> dict[str, Any]:
-    """A trial's training (:func:`~octarm_gym.apps.commands.train.train_job`), with the
+    """A trial's training (:func:`~octarm_gym.apps.training_job.train_job`), with the
     tuning's shared baseline reference copied into its run directory first."""
-    from octarm_gym.apps.commands.train import REFERENCE, train_job
+    from octarm_gym.apps.training_job import REFERENCE, train_job
 
     share = Path(folder) / REFERENCE
     target = Path(job.run_dir) / REFERENCE

@@ -2,7 +2,7 @@
 
 Modules (each usable on its own):
 
-- :mod:`~octarm_gym.apps.leaderboard.metrics`: per-episode metrics from the ``info`` dicts, rewards
+- :mod:`~octarm_gym.evaluation.metrics`: per-episode metrics from the ``info`` dicts, rewards
   and actions, and their aggregation over episodes (the one metrics module of the package).
 - :mod:`~octarm_gym.apps.leaderboard.config`: load and validate ``configs/leaderboard.yaml``.
 - :mod:`~octarm_gym.apps.leaderboard.policies`: the policy registry (name -> factory(env) -> policy).

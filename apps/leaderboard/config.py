@@ -33,9 +33,9 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from octarm_gym.apps.leaderboard.metrics import METRICS
 from octarm_gym.apps.leaderboard.policies import PolicyRegistry
 from octarm_gym.config import check_keys, load_yaml
+from octarm_gym.evaluation.metrics import METRICS
 
 DEFAULT_CONFIG = "leaderboard.yaml"  # packaged as octarm_gym.configs (configs/ in the repo)
 

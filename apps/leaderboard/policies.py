@@ -14,7 +14,7 @@ A factory must be picklable (a module-level function, or a ``functools.partial``
 the runner ships it to its worker processes with each episode. A policy has
 ``predict(observation, state=None, episode_start=None, deterministic=True) -> (action,
 state)`` and optionally ``reset(seed=None)`` or ``reset()`` (called after each
-``env.reset``; see :func:`octarm_gym.apps.rollout.reset_policy`).
+``env.reset``; see :func:`octarm_gym.evaluation.rollout.reset_policy`).
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ class PolicyEntry:
     (e.g. a trained agent: those whose env has its observation layout and control rate).
     ``kind``: "baseline", "floor", "trained", "user", ... (shown in the report's metadata).
     ``group``: the seed group of a trained run (``octarm train --seeds``): the report adds
-    the spread across the group's seeds (:mod:`~octarm_gym.apps.leaderboard.seed_spread`).
+    the spread across the group's seeds (:mod:`~octarm_gym.evaluation.seed_spread`).
     """
 
     name: str

@@ -1,7 +1,7 @@
 """Rank the results and write them: terminal tables, ``leaderboard.{md,json,csv}``, plots.
 
 Ranking, per task and scenario: by failure rate (lower first), then the task's ``rank_by``
-metric (its direction from :data:`~octarm_gym.apps.leaderboard.metrics.METRICS`), then the order
+metric (its direction from :data:`~octarm_gym.evaluation.metrics.METRICS`), then the order
 of the policies in the config. A cell where the policy (or the env) raised is not ranked: its
 row has status ``error`` (rank None), comes after the ranked rows and is marked ERROR in every
 output; its metrics cover the episodes that did not raise. ``leaderboard.md`` follows the shape
@@ -28,15 +28,10 @@ from typing import Any
 
 import numpy as np
 
-from octarm_gym.apps.leaderboard.metrics import (
-    ERROR_SIGNAL_LABEL,
-    KEY_METRICS,
-    METRICS,
-    metric_names,
-    summarize,
-)
 from octarm_gym.apps.leaderboard.runner import EpisodeResult, Plan
-from octarm_gym.apps.seed_groups import format_number
+from octarm_gym.evaluation.metrics import ERROR_SIGNAL_LABEL, KEY_METRICS, METRICS
+from octarm_gym.evaluation.numbers import format_number
+from octarm_gym.evaluation.ranking import ranking_text
 from octarm_gym.files import atomic_write_bytes, atomic_write_text, to_jsonable
 
 OUTPUT_FILES = ("leaderboard.md", "leaderboard.json", "leaderboard.csv")
@@ -107,79 +102,7 @@ def collect_metadata(plan: Plan, command: Sequence[str] | None, workers: int,
     }
 
 
-# ---------------------------------------------------------------- summary and ranking
-
-def _sort_value(agg: dict[str, Any] | None, higher_is_better: bool) -> float:
-    if not agg or agg.get("mean") is None:
-        return math.inf
-    return -agg["mean"] if higher_is_better else agg["mean"]
-
-
-def _error_counts(eps: Sequence[EpisodeResult]) -> dict[str, int]:
-    """``{exception text: episodes}`` of the episodes that raised."""
-    out: dict[str, int] = {}
-    for e in eps:
-        if e.errored:
-            text = str(e.metrics.get("error"))
-            out[text] = out.get(text, 0) + 1
-    return out
-
-
-def summarize_results(plan: Plan, results: Sequence[EpisodeResult]) -> list[dict[str, Any]]:
-    """One row per (task, scenario, policy) with results, ranked within (task, scenario).
-
-    A row's metrics aggregate its episodes that did not raise (``episodes`` of them);
-    ``errors`` maps each exception text to its number of episodes. A row with errors has
-    status ``error`` and rank None, after the ranked rows (status ``ok``).
-    ``nonfinite_actions`` of ``steps``: the steps whose action had a NaN or inf component.
-    """
-    cfg = plan.config
-    boot = cfg.bootstrap
-    cells: dict[tuple[str, str, str], list[EpisodeResult]] = {}
-    for r in results:
-        cells.setdefault((r.task, r.scenario, r.policy), []).append(r)
-    rows: list[dict[str, Any]] = []
-    policy_order = list(cfg.policies)
-    for task, tc in cfg.tasks.items():
-        family = plan.families[task]
-        names = metric_names(family)
-        info = METRICS[tc.rank_by]
-        for scenario in cfg.scenarios:
-            group = []
-            for policy in policy_order:
-                eps = cells.get((task, scenario, policy))
-                if not eps:
-                    continue
-                errors = _error_counts(eps)
-                s = summarize([e.metrics for e in eps if not e.errored], names,
-                              boot.confidence, boot.resamples, boot.seed, boot.min_episodes)
-                group.append({"task": task, "family": family, "scenario": scenario,
-                              "policy": policy, "rank_by": tc.rank_by,
-                              "status": "error" if errors else "ok",
-                              "episodes": s.pop("episodes"), "failures": s.pop("failures"),
-                              "errors": errors,
-                              "nonfinite_actions": sum(int(e.metrics.get("nonfinite_actions")
-                                                           or 0) for e in eps),
-                              "steps": sum(int(e.metrics.get("steps") or 0) for e in eps),
-                              "metrics": s})
-            group.sort(key=lambda row: (
-                row["status"] == "error",
-                _sort_value(row["metrics"]["failure_rate"], False),
-                _sort_value(row["metrics"].get(tc.rank_by), info.higher_is_better),
-                policy_order.index(row["policy"])))
-            ranked = [row for row in group if row["status"] != "error"]
-            for rank, row in enumerate(group, 1):
-                row["rank"] = rank if rank <= len(ranked) else None
-            rows.extend(group)
-    return rows
-
-
-def ranking_text(rank_by: str, quote: str = "") -> str:
-    """How :func:`summarize_results` orders a task's rows, as shown in every table header."""
-    better = "higher" if METRICS[rank_by].higher_is_better else "lower"
-    return (f"ranked by failure rate first, then {quote}{rank_by}{quote} "
-            f"({better} is better)")
-
+# ---------------------------------------------------------------- tables
 
 def _fmt_agg(agg: dict[str, Any] | None, ci: bool = True) -> str:
     if not agg or agg.get("mean") is None:
@@ -553,7 +476,7 @@ def write_outputs(out: str | Path, plan: Plan, rows: Sequence[dict[str, Any]],
                   results: Sequence[EpisodeResult], meta: dict[str, Any],
                   plots: bool = True) -> list[Path]:
     """Write leaderboard.md/.json/.csv and the plots into ``out``; returns the paths."""
-    from octarm_gym.apps.leaderboard.seed_spread import seed_group_markdown, seed_group_rows
+    from octarm_gym.evaluation.seed_spread import seed_group_markdown, seed_group_rows
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

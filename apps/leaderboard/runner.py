@@ -27,10 +27,10 @@ import numpy as np
 
 from octarm_gym.apps.backends import Backend, ProcessBackend
 from octarm_gym.apps.leaderboard.config import LeaderboardConfig
-from octarm_gym.apps.leaderboard.metrics import TASKS, episode_metrics, error_signal, metric_names
 from octarm_gym.apps.leaderboard.policies import PolicyEntry, PolicyRegistry
 from octarm_gym.apps.progress import progress_bar
-from octarm_gym.apps.rollout import Rollout, rollout, seed_globals
+from octarm_gym.evaluation.metrics import TASKS, episode_metrics, error_signal, metric_names
+from octarm_gym.evaluation.rollout import Rollout, rollout, seed_globals
 
 log = logging.getLogger(__name__)
 
@@ -217,7 +217,7 @@ def _curve(family: str, infos: list[dict[str, Any]], control_dt: float,
 
 
 def run_episode(spec: EpisodeSpec) -> EpisodeResult:
-    """Run one episode (:func:`octarm_gym.apps.rollout.rollout`); an exception becomes an
+    """Run one episode (:func:`octarm_gym.evaluation.rollout.rollout`); an exception becomes an
     episode of status ``error`` with its text."""
     import gymnasium as gym
 

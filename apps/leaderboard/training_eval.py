@@ -19,10 +19,10 @@ from pathlib import Path
 from typing import Any
 
 from octarm_gym.apps.leaderboard.config import load_config
-from octarm_gym.apps.leaderboard.metrics import METRICS
 from octarm_gym.apps.leaderboard.policies import PolicyEntry, PolicyRegistry, default_registry
-from octarm_gym.apps.leaderboard.report import summarize_results
 from octarm_gym.apps.leaderboard.runner import build_plan, default_workers, run_episodes
+from octarm_gym.evaluation.metrics import METRICS
+from octarm_gym.evaluation.ranking import summarize_results
 from octarm_gym.files import write_json
 
 __all__ = ["LeaderboardEvaluator", "choose_task"]

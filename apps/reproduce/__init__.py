@@ -4,7 +4,7 @@ One module per chapter, each with ``run(out_dir: Path, quick: bool = False, prog
 dict``: it writes its PNG figures into ``out_dir``, calls ``progress(what)`` after each episode
 (``count_episodes()`` says how many) and returns the figures' numbers (JSON-ready), which
 ``octarm reproduce`` writes into the run folder's ``summary.json``. The episodes run through
-:func:`octarm_gym.apps.rollout.rollout`, as on the leaderboard.
+:func:`octarm_gym.evaluation.rollout.rollout`, as on the leaderboard.
 
 - :mod:`~octarm_gym.apps.reproduce.chapter3`: PD vs sliding-mode configuration tracking,
   Figures 3.1-3.4 on trajectory (3.24), and the experiment trajectory (3.25) in simulation.

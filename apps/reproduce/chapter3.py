@@ -20,7 +20,7 @@ Figures (PNG, in ``out_dir``), ``<scenario>`` in ``sim_exact``, ``sim_mismatch``
 
 The summary (returned, and written to ``summary.json`` by ``octarm reproduce``) holds per run
 the RMS and final errors per DOF, the RMS control per DOF, the leaderboard's episode metrics
-(:func:`octarm_gym.apps.leaderboard.metrics.episode_metrics`) and the policy's saturation rate,
+(:func:`octarm_gym.evaluation.metrics.episode_metrics`) and the policy's saturation rate,
 and per scenario the comparison sliding mode vs PD.
 """
 
@@ -42,9 +42,9 @@ from octarm_gym.apps.reproduce.common import (
     plot_dof_grid,
     save_figure,
 )
-from octarm_gym.apps.rollout import Rollout, rollout
 from octarm_gym.config import check_exact_keys, check_keys, load_yaml
 from octarm_gym.envs.config import MODELS
+from octarm_gym.evaluation.rollout import Rollout, rollout
 
 log = logging.getLogger(__name__)
 
@@ -135,8 +135,8 @@ def run_case(cfg: dict[str, Any], scenario: dict[str, Any], controller: dict[str
              seconds: float, env_factory: Callable[..., Any] = make_env
              ) -> tuple[Rollout, dict[str, Any]]:
     """One closed-loop episode and its numbers."""
-    from octarm_gym.apps.leaderboard.metrics import episode_metrics
     from octarm_gym.baselines import make_baseline
+    from octarm_gym.evaluation.metrics import episode_metrics
 
     env = env_factory(cfg, scenario, seconds)
     try:

@@ -32,8 +32,8 @@ from typing import Any
 import numpy as np
 
 from octarm_gym.apps.reproduce.common import new_figure, save_figure
-from octarm_gym.apps.rollout import Rollout, rollout
 from octarm_gym.config import check_exact_keys, check_keys, load_yaml
+from octarm_gym.evaluation.rollout import Rollout, rollout
 
 log = logging.getLogger(__name__)
 

@@ -37,8 +37,8 @@ from octarm_gym.apps.reproduce.common import (
     plot_dof_grid,
     save_figure,
 )
-from octarm_gym.apps.rollout import Rollout, rollout
 from octarm_gym.config import check_exact_keys, check_keys, load_yaml
+from octarm_gym.evaluation.rollout import Rollout, rollout
 
 log = logging.getLogger(__name__)
 
@@ -82,8 +82,8 @@ def _axes(v: np.ndarray) -> dict[str, float]:
 def run_case(cfg: dict[str, Any], spec: dict[str, Any], seconds: float
              ) -> tuple[Rollout, dict[str, Any]]:
     """One closed-loop episode and its numbers."""
-    from octarm_gym.apps.leaderboard.metrics import episode_metrics
     from octarm_gym.baselines import make_baseline
+    from octarm_gym.evaluation.metrics import episode_metrics
 
     env = make_env(cfg, spec, seconds)
     try:

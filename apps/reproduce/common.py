@@ -1,5 +1,5 @@
 """Helpers shared by the chapter reproductions: figures, atomic writes (and, re-exported, the
-one rollout of the applications, :mod:`octarm_gym.apps.rollout`).
+one rollout of the applications, :mod:`octarm_gym.evaluation.rollout`).
 
 Figures are drawn on :class:`matplotlib.figure.Figure` with the Agg canvas (no pyplot, no
 global backend switch, no display needed). Every file is written atomically: to a temporary
@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from octarm_gym.apps.rollout import Rollout, rollout
+from octarm_gym.evaluation.rollout import Rollout, rollout
 from octarm_gym.files import atomic_write, to_jsonable, write_json
 
 __all__ = [
