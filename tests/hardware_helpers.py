@@ -16,7 +16,7 @@ from octarm_gym.hardware.calibration import load_calibration
 from octarm_gym.hardware.emulator import Emulator, EmulatorConfig
 from octarm_gym.hardware.env import OctArmEnv
 from octarm_gym.hardware.faults import LossyTransport
-from octarm_gym.hardware.link import InProcessLink
+from octarm_gym.hardware.inprocess import InProcessLink
 
 TASK = "OctArm/ConfigTracking-v0"
 RATE = 500

@@ -12,7 +12,7 @@ from hardware_helpers import RATE, TASK, thesis_start
 
 from octarm_gym.hardware.emulator import Emulator, EmulatorConfig
 from octarm_gym.hardware.env import OctArmEnv, PreflightError
-from octarm_gym.hardware.link import InProcessLink
+from octarm_gym.hardware.inprocess import InProcessLink
 from octarm_gym.hardware.runner import quiet_interpreter, run_policy
 
 
