@@ -14,9 +14,9 @@ from octarm_gym.hardware.runner import run_policy
 
 SECONDS = 10.0
 # known to trip, and rightly stopped by the supervisor: no rig default makes them safe yet
+RANDOM = "full-scale uniform random forces leave the hard box within 0.3 s"
 TRIPS = {
-    ("OctArm/ConfigTracking-v0", "random"): "full-scale uniform random forces leave the hard "
-                                            "box within 0.3 s",
+    **{(tid, "random"): RANDOM for tid in RIG_IDS},
     ("OctArm/SelfMotion-v0", "resolved_rate_self_motion"): "the dynamic self-motion drives s2 "
                                                            "past the rig's hard limit (0.48 m) "
                                                            "within 1 s",
