@@ -13,10 +13,12 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from octarm_gym.envs.interfaces import TaskEnv
+
 __all__ = ["env_interface", "interface_mismatch", "check_interface"]
 
 
-def env_interface(env: Any) -> dict[str, Any]:
+def env_interface(env: TaskEnv) -> dict[str, Any]:
     """``{task, level, obs_dim, action_dim, obs_layout, control_dt}`` of an env (or wrapper)."""
     u = getattr(env, "unwrapped", env)
     obs_space = getattr(env, "single_observation_space", None) or env.observation_space
@@ -32,7 +34,7 @@ def env_interface(env: Any) -> dict[str, Any]:
     }
 
 
-def interface_mismatch(expected: dict[str, Any], env: Any) -> str | None:
+def interface_mismatch(expected: dict[str, Any], env: TaskEnv) -> str | None:
     """Why ``env`` does not provide the interface ``expected`` (None if it does)."""
     got = env_interface(env)
     for key in ("task", "level", "obs_dim", "action_dim"):
@@ -47,7 +49,7 @@ def interface_mismatch(expected: dict[str, Any], env: Any) -> str | None:
     return None
 
 
-def check_interface(expected: dict[str, Any], env: Any, what: str = "policy") -> None:
+def check_interface(expected: dict[str, Any], env: TaskEnv, what: str = "policy") -> None:
     """Raise a ValueError naming the difference when ``env`` does not fit ``expected``."""
     why = interface_mismatch(expected, env)
     if why is not None:

@@ -15,7 +15,9 @@ from typing import Any
 import numpy as np
 
 from octarm_gym.agents.interface import check_interface
+from octarm_gym.agents.policy import AgentPolicy
 from octarm_gym.agents.residual import ResidualController, ResidualSpec
+from octarm_gym.envs.interfaces import TaskEnv
 
 __all__ = ["OnnxPolicy", "onnx_metadata"]
 
@@ -49,7 +51,7 @@ def _meta(sess: Any, path: str | Path) -> dict[str, Any]:
     return json.loads(raw)
 
 
-class OnnxPolicy:
+class OnnxPolicy(AgentPolicy):
     """``predict(observation, state=None, episode_start=None, deterministic=True)`` and
     ``reset()`` over an exported ONNX file.
 
@@ -63,7 +65,7 @@ class OnnxPolicy:
 
     name = "onnx"
 
-    def __init__(self, path: str | Path, env: Any = None, threads: int = 1) -> None:
+    def __init__(self, path: str | Path, env: TaskEnv | None = None, threads: int = 1) -> None:
         self.path = Path(path)
         self.session = _session(self.path, threads)
         self.metadata = _meta(self.session, self.path)
@@ -81,22 +83,5 @@ class OnnxPolicy:
             self.residual = ResidualController(ResidualSpec(**res), env)
         self._input = self.session.get_inputs()[0].name
 
-    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
-                deterministic: bool = True) -> tuple[np.ndarray, Any]:
-        obs = np.asarray(observation, dtype=np.float64)
-        if obs.ndim not in (1, 2) or obs.shape[-1] != self.obs_dim:
-            raise ValueError(f"observation must have shape ({self.obs_dim},) or "
-                             f"(batch, {self.obs_dim}), got {obs.shape}")
-        single = obs.ndim == 1
-        batch = np.ascontiguousarray(obs.reshape(-1, self.obs_dim))
-        action = self.session.run(None, {self._input: batch})[0].astype(np.float64)
-        if self.residual is not None:
-            starts = None if episode_start is None else np.broadcast_to(
-                np.asarray(episode_start, dtype=bool).reshape(-1), (batch.shape[0],))
-            action = self.residual.combine(action, self.residual.base_action(batch, starts))
-        action = action.astype(np.float32)
-        return (action[0] if single else action), state
-
-    def reset(self) -> None:
-        if self.residual is not None:
-            self.residual.reset()
+    def act(self, batch: np.ndarray, deterministic: bool) -> np.ndarray:
+        return self.session.run(None, {self._input: np.ascontiguousarray(batch)})[0]

@@ -23,13 +23,54 @@ import numpy as np
 
 from octarm_gym.agents.interface import check_interface
 from octarm_gym.agents.residual import ResidualController, ResidualSpec
+from octarm_gym.envs.interfaces import Policy, TaskEnv
 
-__all__ = ["TrainedPolicy", "load_run_policy", "load_policy", "run_interface"]
+__all__ = ["AgentPolicy", "TrainedPolicy", "load_run_policy", "load_policy", "run_interface"]
 
 _CACHE: dict[tuple[str, float], tuple[Any, Any]] = {}
 
 
-class TrainedPolicy:
+class AgentPolicy:
+    """The ``predict`` of a loaded agent (:class:`~octarm_gym.envs.interfaces.Policy`): the
+    observation check, the network's action (:meth:`act`, per subclass), a residual agent's
+    baseline added (:meth:`ResidualController.combine`), the action in :attr:`action_dtype`.
+
+    Subclasses set ``obs_dim``, ``residual`` (None: a plain agent) and ``action_dtype``.
+    """
+
+    name = "agent"
+    obs_dim: int
+    residual: ResidualController | None = None
+    action_dtype: Any = np.float32
+
+    def act(self, batch: np.ndarray, deterministic: bool) -> np.ndarray:
+        """The network's actions ``(B, action_dim)`` for raw observations ``(B, obs_dim)``."""
+        raise NotImplementedError
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        obs = np.asarray(observation, dtype=np.float64)
+        if obs.ndim not in (1, 2) or obs.shape[-1] != self.obs_dim:
+            raise ValueError(f"observation must have shape ({self.obs_dim},) or "
+                             f"(batch, {self.obs_dim}), got {obs.shape}")
+        single = obs.ndim == 1
+        batch = obs.reshape(-1, self.obs_dim)
+        action = np.asarray(self.act(batch, deterministic), dtype=np.float64).reshape(
+            batch.shape[0], -1)
+        if self.residual is not None:
+            starts = None if episode_start is None else np.broadcast_to(
+                np.asarray(episode_start, dtype=bool).reshape(-1), (batch.shape[0],))
+            action = self.residual.combine(action, self.residual.base_action(batch, starts))
+        action = action.astype(self.action_dtype)
+        return (action[0] if single else action), state
+
+    def reset(self) -> None:
+        """Start a new episode (clears the residual baseline's per-episode state)."""
+        if self.residual is not None:
+            self.residual.reset()
+
+
+class TrainedPolicy(AgentPolicy):
     """An SB3 model behind the baselines' ``predict`` interface.
 
     Args:
@@ -51,6 +92,7 @@ class TrainedPolicy:
         self.residual = residual
         self.obs_dim = int(obs_dim if obs_dim is not None else model.observation_space.shape[0])
         self.action_space = model.action_space
+        self.action_dtype = model.action_space.dtype
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
         """The observation the network sees (the normalizer's, or ``obs`` itself)."""
@@ -58,28 +100,10 @@ class TrainedPolicy:
             return obs
         return self.normalizer.normalize_obs(obs)
 
-    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
-                deterministic: bool = True) -> tuple[np.ndarray, Any]:
-        obs = np.asarray(observation, dtype=np.float64)
-        if obs.ndim not in (1, 2) or obs.shape[-1] != self.obs_dim:
-            raise ValueError(f"observation must have shape ({self.obs_dim},) or "
-                             f"(batch, {self.obs_dim}), got {obs.shape}")
-        single = obs.ndim == 1
-        batch = obs.reshape(-1, self.obs_dim)
-        x = self.normalize(batch).astype(np.float32)
-        action, _ = self.model.predict(x, deterministic=deterministic)
-        action = np.asarray(action, dtype=np.float64).reshape(batch.shape[0], -1)
-        if self.residual is not None:
-            starts = None if episode_start is None else np.broadcast_to(
-                np.asarray(episode_start, dtype=bool).reshape(-1), (batch.shape[0],))
-            action = self.residual.combine(action, self.residual.base_action(batch, starts))
-        action = action.astype(self.action_space.dtype)
-        return (action[0] if single else action), state
-
-    def reset(self) -> None:
-        """Start a new episode (clears the residual baseline's per-episode state)."""
-        if self.residual is not None:
-            self.residual.reset()
+    def act(self, batch: np.ndarray, deterministic: bool) -> np.ndarray:
+        action, _ = self.model.predict(self.normalize(batch).astype(np.float32),
+                                       deterministic=deterministic)
+        return action
 
 
 def run_interface(run_dir: str | Path) -> dict[str, Any]:
@@ -110,7 +134,7 @@ def _load_files(folder: Path, algo_cls: type, device: str) -> tuple[Any, Any]:
     return _CACHE[key]
 
 
-def load_run_policy(run_dir: str | Path, env: Any, checkpoint: str = "latest",
+def load_run_policy(run_dir: str | Path, env: TaskEnv, checkpoint: str = "latest",
                     device: str = "cpu", torch_threads: int | None = 1) -> TrainedPolicy:
     """The policy of a run directory of ``octarm train``, for ``env``.
 
@@ -145,7 +169,7 @@ def load_run_policy(run_dir: str | Path, env: Any, checkpoint: str = "latest",
     return TrainedPolicy(model, normalizer, residual)
 
 
-def live_policy(model: Any, normalizer: Any, residual: ResidualSpec | None, env: Any
+def live_policy(model: Any, normalizer: Any, residual: ResidualSpec | None, env: TaskEnv
                 ) -> TrainedPolicy:
     """A policy acting with a model being trained (periodic evaluation): a frozen copy of
     the normalization statistics, the residual baseline built for ``env``."""
@@ -164,7 +188,7 @@ def frozen_normalizer(normalizer: Any) -> Any:
     return frozen
 
 
-def load_policy(path: str | Path, env: Any, **kwargs: Any) -> Any:
+def load_policy(path: str | Path, env: TaskEnv, **kwargs: Any) -> Policy:
     """A policy from a run directory (:func:`load_run_policy`) or an ``.onnx`` file
     (:class:`~octarm_gym.agents.onnx_policy.OnnxPolicy`, onnxruntime only)."""
     p = Path(path)

@@ -16,6 +16,8 @@ from typing import Any
 
 import numpy as np
 
+from octarm_gym.envs.interfaces import TaskEnv
+
 __all__ = ["ResidualSpec", "ResidualController", "combine_residual", "RESIDUAL_WRAPPER"]
 
 # the rl-zoo3 ``env_wrapper`` entry naming the residual (configs/agents/*_residual_*.yml)
@@ -52,7 +54,7 @@ class ResidualController:
     env's action box.
     """
 
-    def __init__(self, spec: ResidualSpec, env: Any) -> None:
+    def __init__(self, spec: ResidualSpec, env: TaskEnv) -> None:
         from octarm_gym.baselines.registry import make_baseline
 
         self.spec = spec

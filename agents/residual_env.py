@@ -18,6 +18,7 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
 from octarm_gym.agents.residual import ResidualController, ResidualSpec
+from octarm_gym.envs.interfaces import TaskEnv
 
 __all__ = ["ResidualVecEnv", "ResidualAction"]
 
@@ -29,7 +30,7 @@ class ResidualVecEnv(VecEnvWrapper):
     (it reads the public policy attributes of ``env.unwrapped``).
     """
 
-    def __init__(self, venv: VecEnv, spec: ResidualSpec, policy_env: Any) -> None:
+    def __init__(self, venv: VecEnv, spec: ResidualSpec, policy_env: TaskEnv) -> None:
         super().__init__(venv)
         self.controller = ResidualController(spec, policy_env)
         self._obs: np.ndarray | None = None

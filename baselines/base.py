@@ -24,6 +24,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from octarm_gym.envs.config import TASKS
+from octarm_gym.envs.interfaces import TaskEnv
 
 logger = logging.getLogger(__name__)
 
@@ -72,7 +73,7 @@ class BaselinePolicy:
     tasks: ClassVar[tuple[str, ...]] = TASKS
     required_obs: ClassVar[tuple[str, ...]] = ()
 
-    def __init__(self, env: Any) -> None:
+    def __init__(self, env: TaskEnv) -> None:
         u = getattr(env, "unwrapped", env)
         self.task: str | None = getattr(u, "task", None)
         if self.task not in self.tasks:

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from octarm_gym.baselines.base import TrackingPolicy
+from octarm_gym.envs.interfaces import TaskEnv
 
 __all__ = ["ComputedTorquePD"]
 
@@ -38,7 +39,7 @@ class ComputedTorquePD(TrackingPolicy):
 
     name = "computed_torque_pd"
 
-    def __init__(self, env: Any, kp: Any, kv: Any) -> None:
+    def __init__(self, env: TaskEnv, kp: Any, kv: Any) -> None:
         super().__init__(env)
         self.kp = self.dof_gain("kp", kp)
         self.kv = self.dof_gain("kv", kv)

@@ -9,11 +9,10 @@ env's action box from its own generator, seeded by the ``seed`` argument or
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from octarm_gym.baselines.base import BaselinePolicy
+from octarm_gym.envs.interfaces import TaskEnv
 
 __all__ = ["ZeroPolicy", "RandomPolicy"]
 
@@ -23,7 +22,7 @@ class ZeroPolicy(BaselinePolicy):
 
     name = "zero"
 
-    def __init__(self, env: Any) -> None:
+    def __init__(self, env: TaskEnv) -> None:
         super().__init__(env)
 
     def command(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
@@ -41,7 +40,7 @@ class RandomPolicy(BaselinePolicy):
 
     name = "random"
 
-    def __init__(self, env: Any, seed: int | None = None) -> None:
+    def __init__(self, env: TaskEnv, seed: int | None = None) -> None:
         super().__init__(env)
         space = self.action_space
         low = getattr(space, "low", None)

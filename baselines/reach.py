@@ -36,6 +36,7 @@ import numpy as np
 
 from octarm_gym.baselines.base import BaselinePolicy, gain_vector
 from octarm_gym.baselines.self_motion import resolved_rate
+from octarm_gym.envs.interfaces import TaskEnv
 from octarm_gym.model.obstacles import backbone_clearance
 from octarm_gym.model.planar_kinematics import planar_jacobian, planar_tip
 
@@ -116,7 +117,7 @@ class ResolvedRateReach(BaselinePolicy):
     tasks = ("reach",)
     required_obs = REACH_OBS
 
-    def __init__(self, env: Any, gain: float = 4.0, max_speed: float = 0.4,
+    def __init__(self, env: TaskEnv, gain: float = 4.0, max_speed: float = 0.4,
                  max_accel: float = 2.0, tip_feedback: str = "measured",
                  influence: float = 0.08, avoid_speed: float = 0.3, k_avoid: float = 2.0,
                  k_rest: float = 0.5, limit_margin: float = 0.1, kp: Any = 1000.0,

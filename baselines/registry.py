@@ -16,6 +16,7 @@ from typing import Any
 
 from octarm_gym.baselines.base import TASKS
 from octarm_gym.config import load_yaml
+from octarm_gym.envs.interfaces import Policy, TaskEnv
 
 __all__ = ["REGISTRY", "BASELINES", "make_baseline", "baseline_tasks", "baseline_config",
            "baseline_class"]
@@ -90,7 +91,7 @@ def baseline_class(name: str) -> type:
     return getattr(importlib.import_module(module), attr)
 
 
-def make_baseline(name: str, env: Any, **overrides: Any) -> Any:
+def make_baseline(name: str, env: TaskEnv, **overrides: Any) -> Policy:
     """A policy ``name`` for ``env``, with its YAML defaults updated by ``overrides``.
 
     Raises a ValueError listing the valid names for an unknown ``name``, the allowed keys

@@ -63,6 +63,7 @@ from typing import Any
 import numpy as np
 
 from octarm_gym.baselines.base import BaselinePolicy, gain_vector
+from octarm_gym.envs.interfaces import TaskEnv
 from octarm_gym.model.planar_kinematics import planar_jacobian, planar_tip
 from octarm_gym.model.redundancy import right_pseudo_inverse
 from octarm_gym.model.spatial_kinematics import spatial_jacobian, spatial_tip
@@ -243,7 +244,7 @@ class ResolvedRateSelfMotion(BaselinePolicy):
     tasks = ("self_motion",)
     required_obs = KINEMATIC_OBS
 
-    def __init__(self, env: Any, gain: float = 10.0, k_goal: float = 1.0,
+    def __init__(self, env: TaskEnv, gain: float = 10.0, k_goal: float = 1.0,
                  epsilon: Any = None, weights: Any = (1.0, 1.0, 1.0),
                  corrector_iterations: int = 2, mode: str | None = None,
                  case: str = "general", kp: Any = 2500.0, kv: Any = 100.0,

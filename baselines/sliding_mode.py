@@ -63,6 +63,7 @@ from typing import Any
 import numpy as np
 
 from octarm_gym.baselines.base import TrackingPolicy
+from octarm_gym.envs.interfaces import TaskEnv
 
 FORMS = ("proof", "printed")
 __all__ = ["FORMS", "SlidingModeTerms", "SlidingModeController"]
@@ -107,7 +108,7 @@ class SlidingModeController(TrackingPolicy):
 
     name = "sliding_mode"
 
-    def __init__(self, env: Any, alpha: Any, eta: Any, delta: float = 0.25,
+    def __init__(self, env: TaskEnv, alpha: Any, eta: Any, delta: float = 0.25,
                  form: str = "proof", boundary_layer: Any = None,
                  boundary_layer_factor: float = 1.0) -> None:
         super().__init__(env)

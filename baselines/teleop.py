@@ -62,6 +62,7 @@ from octarm_gym.baselines.base import BaselinePolicy
 from octarm_gym.baselines.registry import baseline_config
 from octarm_gym.config import check_positive
 from octarm_gym.envs.config import load_task_config
+from octarm_gym.envs.interfaces import TaskEnv
 from octarm_gym.model.dynamics import PlanarPCC
 from octarm_gym.model.master_arm import MasterArm, master_feedback_linearizing_torque
 from octarm_gym.model.planar_kinematics import planar_points
@@ -374,7 +375,7 @@ class TeleopFeedbackLinearization(BaselinePolicy):
     tasks = ("teleop",)
     required_obs = TELEOP_OBS_KEYS
 
-    def __init__(self, env: Any, k1: float | None = None, k2: float | None = None,
+    def __init__(self, env: TaskEnv, k1: float | None = None, k2: float | None = None,
                  k3: float | None = None, k4: float | None = None, k_y: float | None = None,
                  k_s: float | None = None, k_n: float | None = None,
                  null_space: bool | None = None, null_space_sign: str | None = None,

@@ -20,6 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from octarm_gym.envs.interfaces import Policy, TaskEnv
+
 __all__ = ["Rollout", "rollout", "reset_policy", "seed_globals"]
 
 
@@ -31,7 +33,7 @@ def seed_globals(seed: int | None) -> None:
         random.seed(seed)
 
 
-def reset_policy(policy: Any, seed: int | None) -> None:
+def reset_policy(policy: Policy, seed: int | None) -> None:
     """``policy.reset(seed=seed)`` if it takes a seed, ``policy.reset()`` if it has one."""
     reset = getattr(policy, "reset", None)
     if not callable(reset):
@@ -71,7 +73,7 @@ class Rollout:
     extra: dict[str, Any] = field(default_factory=dict)
 
     @classmethod
-    def for_env(cls, env: Any) -> Rollout:
+    def for_env(cls, env: TaskEnv) -> Rollout:
         """An empty rollout with the env's ``control_dt`` and ``action_scale``."""
         u = env.unwrapped
         return cls(float(u.control_dt), np.asarray(u.action_scale, dtype=float))
@@ -104,7 +106,7 @@ class Rollout:
         return np.asarray([info[key] for info in self.infos], dtype=float)
 
 
-def rollout(env: Any, policy: Any, seed: int | None = 0, max_steps: int | None = None,
+def rollout(env: TaskEnv, policy: Policy, seed: int | None = 0, max_steps: int | None = None,
             options: dict[str, Any] | None = None, record: Rollout | None = None) -> Rollout:
     """Run ``policy`` on ``env`` from ``env.reset(seed=seed, options=options)`` until it
     terminates or truncates (or after ``max_steps``).

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from octarm_gym.apps.errors import UsageError, user_input
+from octarm_gym.envs.interfaces import Policy, TaskEnv
 from octarm_gym.envs.tasks import RIG_IDS
 
 NAME = "deploy"
@@ -88,7 +89,7 @@ def _positive(option: str, value: float | None) -> None:
         raise UsageError(f"{option} must be a finite number > 0, got {value}")
 
 
-def _make_policy(entry: Any, env: Any, overrides: dict[str, Any]) -> Any:
+def _make_policy(entry: Any, env: TaskEnv, overrides: dict[str, Any]) -> Policy:
     """The policy on ``env``; any reason it cannot be made with ``--set`` is the user's."""
     if entry.kind in ("baseline", "floor"):
         _check_types(entry.name, overrides)

@@ -22,14 +22,11 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any
 
-PolicyFactory = Callable[..., Any]
+from octarm_gym.envs.interfaces import Policy, TaskEnv
 
-
-class Policy(Protocol):
-    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
-                deterministic: bool = True) -> tuple[Any, Any]: ...
+PolicyFactory = Callable[..., Policy]
 
 
 @dataclass(frozen=True)
@@ -60,7 +57,7 @@ class PolicyEntry:
             return False
         return self.tasks is None or task in self.tasks
 
-    def make(self, env: Any, **overrides: Any) -> Any:
+    def make(self, env: TaskEnv, **overrides: Any) -> Policy:
         return self.factory(env, **overrides)
 
 
@@ -102,7 +99,7 @@ class PolicyRegistry:
 FLOOR_POLICIES = ("zero", "random")
 
 
-def _make_baseline(name: str, env: Any, **overrides: Any) -> Any:
+def _make_baseline(name: str, env: TaskEnv, **overrides: Any) -> Policy:
     from octarm_gym.baselines.registry import make_baseline
 
     return make_baseline(name, env, **overrides)

@@ -29,6 +29,7 @@ from octarm_gym.apps.backends import Backend, ProcessBackend
 from octarm_gym.apps.leaderboard.config import LeaderboardConfig
 from octarm_gym.apps.leaderboard.policies import PolicyEntry, PolicyRegistry
 from octarm_gym.apps.progress import progress_bar
+from octarm_gym.envs.interfaces import TaskEnv
 from octarm_gym.evaluation.metrics import TASKS, episode_metrics, error_signal, metric_names
 from octarm_gym.evaluation.rollout import Rollout, rollout, seed_globals
 
@@ -117,7 +118,7 @@ def env_kwargs(cfg: LeaderboardConfig, task: str, scenario: str) -> dict[str, An
             "episode_seconds": cfg.episode_seconds}
 
 
-def _check_policy(entry: PolicyEntry, env: Any, overrides: dict[str, Any], task: str) -> None:
+def _check_policy(entry: PolicyEntry, env: TaskEnv, overrides: dict[str, Any], task: str) -> None:
     """Construct the policy once on ``env``: a bad override is a config error, not a failure."""
     try:
         entry.make(env, **copy.deepcopy(overrides))
@@ -165,7 +166,7 @@ def build_plan(cfg: LeaderboardConfig, registry: PolicyRegistry) -> Plan:
         if not probes:  # no chosen scenario applies: the family still names the task
             probes = [("(none)", {**tc.kwargs, "episode_seconds": cfg.episode_seconds})]
 
-        def check_policies(family: str, env: Any, task: str = task) -> None:
+        def check_policies(family: str, env: TaskEnv, task: str = task) -> None:
             for policy, overrides in cfg.policies.items():
                 entry = registry.get(policy)
                 if entry.applies_to(family, task):

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from octarm_gym.apps.leaderboard.policies import PolicyEntry, PolicyRegistry
+from octarm_gym.envs.interfaces import Policy, TaskEnv
 
 __all__ = ["trained_entry", "callable_entry", "policy_entry", "fitting_tasks",
            "resolve_run", "add_entries", "expand_runs", "make_trained",
@@ -33,7 +34,7 @@ _CALLABLE = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_][\w.]*$")
 
 
 # ------------------------------------------------------------------ factories (module level)
-def make_trained(path: str, env: Any, checkpoint: str = "latest") -> Any:
+def make_trained(path: str, env: TaskEnv, checkpoint: str = "latest") -> Policy:
     """The policy of a run directory or ``.onnx`` file for ``env``."""
     from octarm_gym.agents.policy import load_policy
 
@@ -42,7 +43,7 @@ def make_trained(path: str, env: Any, checkpoint: str = "latest") -> Any:
     return load_policy(path, env, checkpoint=checkpoint)
 
 
-def make_from_callable(target: str, env: Any, **overrides: Any) -> Any:
+def make_from_callable(target: str, env: TaskEnv, **overrides: Any) -> Policy:
     """``module:callable`` called as ``callable(env, **overrides)``."""
     return _import_callable(target)(env, **overrides)
 
