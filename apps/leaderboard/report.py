@@ -502,12 +502,6 @@ SHORT = {"rms_config_error": "RMS err", "max_config_error": "max err",
          "rms_e2": "RMS e2", "min_beta": "min beta"}
 
 
-def _g3(x: Any) -> str:
-    if x is None or (isinstance(x, float) and not math.isfinite(x)):
-        return "-"
-    return f"{x:.3g}"
-
-
 def print_tables(plan: Plan, rows: Sequence[dict[str, Any]], console: Any) -> None:
     """The ranked table of each task, in the terminal (means; the files have the CIs)."""
     from rich import box
@@ -532,15 +526,15 @@ def print_tables(plan: Plan, rows: Sequence[dict[str, Any]], console: Any) -> No
         for i, r in enumerate(task_rows):
             m = r["metrics"]
             ret = m["return"]
-            ret_text = _g3(ret["mean"])
+            ret_text = format_number(ret["mean"])
             if r["episodes"] > 1 and ret["std"] is not None:
-                ret_text += f" ± {_g3(ret['std'])}"
+                ret_text += f" ± {format_number(ret['std'])}"
             end = i + 1 < len(task_rows) and task_rows[i + 1]["scenario"] != r["scenario"]
             rank = "ERROR" if r["rank"] is None else str(r["rank"])
             table.add_row(r["scenario"] if r["scenario"] != last else "", rank,
                           r["policy"], ret_text,
-                          *(_g3((m.get(k) or {}).get("mean")) for k in KEY_METRICS[family]),
-                          _g3(m["failure_rate"]["mean"]),
+                          *(format_number((m.get(k) or {}).get("mean")) for k in KEY_METRICS[family]),
+                          format_number(m["failure_rate"]["mean"]),
                           str(r["episodes"]) + (f"+{sum(r['errors'].values())} raised"
                                                 if r["rank"] is None else ""),
                           end_section=end)
