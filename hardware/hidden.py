@@ -52,13 +52,10 @@ class HiddenPlant:
 
     def calibration(self, cal: Any) -> Any:
         """The rig's calibration as the plant has it: regulator gains scaled, the lag set."""
-        reg = cal.regulators
-        gain = reg.gain * np.repeat(self.regulator_gain, 3)
-        gain.setflags(write=False)
         pneumatic = dict(cal.pneumatic or {})
         if self.time_constant is not None:
             pneumatic["time_constant"] = self.time_constant
-        return dataclasses.replace(cal, regulators=dataclasses.replace(reg, gain=gain),
+        return dataclasses.replace(scale_regulator_gains(cal, self.regulator_gain),
                                    pneumatic=pneumatic or None)
 
     def describe(self) -> dict[str, Any]:
@@ -67,6 +64,16 @@ class HiddenPlant:
         out["regulator_gain"] = self.regulator_gain.tolist()
         out["time_constant"] = self.time_constant
         return out
+
+
+def scale_regulator_gains(cal: Any, factors: Any) -> Any:
+    """``cal`` with each section's three regulators' pressure per volt times ``factors``
+    (a number or one per section)."""
+    reg = cal.regulators
+    n = reg.gain.shape[0] // 3
+    gain = reg.gain * np.repeat(np.broadcast_to(np.asarray(factors, float), (n,)), 3)
+    gain.setflags(write=False)
+    return dataclasses.replace(cal, regulators=dataclasses.replace(reg, gain=gain))
 
 
 def _value(name: str, value: Any, n: int, rng: np.random.Generator | None,
@@ -120,4 +127,4 @@ def draw_hidden(block: Mapping[str, Any] | None, ranges: Mapping[str, Any] | Non
                        None if tc is None else float(tc[0]))
 
 
-__all__ = ["HIDDEN_KEYS", "HiddenPlant", "draw_hidden"]
+__all__ = ["HIDDEN_KEYS", "HiddenPlant", "scale_regulator_gains", "draw_hidden"]

@@ -10,7 +10,6 @@ previous one ends a segment. The first ``RUN`` cycle of a segment gives its star
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -20,6 +19,7 @@ import numpy as np
 
 from octarm_gym.envs.tasks import BY_FAMILY
 from octarm_gym.hardware.calibration import Calibration, load_calibration
+from octarm_gym.hardware.hidden import scale_regulator_gains
 from octarm_gym.hardware.protocol import N_CHANNELS
 from octarm_gym.hardware.runlog import read_log
 from octarm_gym.model.actuation import PneumaticParams
@@ -112,13 +112,7 @@ def identified_calibration(cal: Calibration, model: str | Path | None) -> Calibr
     if model is None:
         return cal
     gain = load_model_file(model)[1].get("regulator_gain")
-    if gain is None:
-        return cal
-    scaled = cal.regulators.gain * np.repeat(np.broadcast_to(np.asarray(gain, float),
-                                                             (N_CHANNELS // 3,)), 3)
-    scaled.setflags(write=False)
-    return dataclasses.replace(cal, regulators=dataclasses.replace(cal.regulators,
-                                                                   gain=scaled))
+    return cal if gain is None else scale_regulator_gains(cal, gain)
 
 
 def read_logs(paths: Sequence[str | Path], calibration: Any = None, model: Any = None
