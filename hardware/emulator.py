@@ -139,7 +139,7 @@ class RigSimulator:
         plant_cal = identified_calibration(self.cal, cfg.model)
         if self.hidden is not None:
             self.params = self.hidden.params(self.params)
-            plant_cal = self.hidden.calibration(self.cal)
+            plant_cal = self.hidden.calibration(plant_cal)
         self.plant = PlanarPCC(self.params)
         self.dt = float(sim.physics_dt)
         self.chain = ActuationChain(plant_cal, self.params, sim.config["pneumatic"])

@@ -200,3 +200,35 @@ def test_excite_command_on_the_lockstep_emulator(tmp_path, capsys):
     assert np.ptp(v, axis=0).min() > 0 and np.all(np.isfinite(segments[0].q))
     summary = json.loads((tmp_path / "latest" / "summary.json").read_text())
     assert not summary["terminated"] and summary["excitation"]["predicted_excursion"] <= 0.5
+
+
+@pytest.mark.parametrize("argv", [
+    ["deploy", "--policy", "computed_torque_pd", "--task", TASK, "--target", "udp://127.0.0.1:9"],
+    ["train", "configs/agents/ppo_tracking.yml"],
+    ["leaderboard", "--quick"],
+    ["hardware", "emulate", "--bind", "127.0.0.1:0"],
+])
+def test_model_option_errors_are_one_line(argv, tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("sections: []\n")
+    for model, needle in [(tmp_path / "missing.yaml", "no such model file"),
+                          (bad, "non-empty list")]:
+        assert main(argv + ["--model", str(model)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("octarm: error: --model") and needle in err[0]
+
+
+def test_identified_gains_correct_the_calibration(tmp_path):
+    from octarm_gym.hardware.identify_log import identified_calibration
+
+    doc = yaml.safe_load(open(octarm_gym.config.config_path("model/octarm.yaml")))
+    doc["pneumatic"] = {"time_constant": 0.06, "regulator_gain": [1.1, 1.0, 0.9]}
+    path = tmp_path / "identified.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    cal = load_calibration()
+    got = identified_calibration(cal, path).regulators.gain
+    assert np.allclose(got, cal.regulators.gain * np.repeat([1.1, 1.0, 0.9], 3))
+    assert identified_calibration(cal, None) is cal
+    emu = RigSimulator(EmulatorConfig.load(model=str(path), hidden={"regulator_gain": 2.0}), cal)
+    assert np.allclose(emu.reg.gain, got * 2.0)  # the hidden plant scales the file's rig
+    assert emu.chain.pneumatic.params.time_constant == 0.06
