@@ -62,7 +62,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from octarm_gym.apps.commands import excite
 
     ex = sub.add_parser("excite", help="a safe identification run (multi-sine voltages), logged",
-                        description=excite.__doc__.split("\n\n")[0])
+                        description="a safe identification run: multi-sine regulator "
+                                    "voltages through the deploy stack, logged for octarm "
+                                    "identify")
     excite.add_arguments(ex)
     rp = sub.add_parser("replay", help="plot a run log and print its summary",
                         description="plot a run log and print its summary")
@@ -154,6 +156,8 @@ def _emulate(args: argparse.Namespace) -> int:
         request_realtime()
     mode = f"lockstep at {args.lockstep} Hz" if args.lockstep else f"real time, {cfg.rate_hz:g} Hz"
     print(f"octarm emulator listening on {emu.uri} ({mode}); Ctrl-C to stop", flush=True)
+    if emu.rig.hidden is not None:
+        print(f"hidden plant: {json.dumps(emu.rig.hidden.describe())}", flush=True)
     try:
         emu.serve(args.duration)
     except KeyboardInterrupt:
