@@ -16,7 +16,8 @@ regulator_gain ``gamma`` per section, and the lag ``time_constant`` ``T``; every
   (:func:`regressor`), the actuator side is smoothed the same way. A start.
 * :func:`fit_simulation_error`: the model simulated on the logged voltages over short
   windows, each from the measured (smoothed) state at its start (multiple shooting), against
-  the measured ``q``. The finish.
+  the measured ``q``, with the command dead time (the link's latency, in physics steps,
+  fractional values mixing the neighbouring whole-step schedules) fitted too. The finish.
 
 Both use :func:`scipy.optimize.least_squares` with bounds; intervals are
 ``1.96 sqrt(diag(s^2 (J^T J)^-1))`` from the Jacobian at the optimum (residuals taken as

@@ -13,8 +13,9 @@ import math
 from pathlib import Path
 
 from octarm_gym.apps.errors import UsageError, user_input
+from octarm_gym.envs.tasks import BY_FAMILY
 
-TASK = "OctArm/ConfigTracking-v0"
+TASK = BY_FAMILY["tracking"].id
 log = logging.getLogger(__name__)
 
 
