@@ -49,7 +49,7 @@ def layer_of(module: str) -> str | None:
     parts = module.split(".")
     if parts[0] != "octarm_gym":
         return None
-    if len(parts) == 1 or parts[1] in ("config", "files", "registration", "configs"):
+    if len(parts) == 1 or parts[1] in ("config", "files", "registration", "schema", "configs"):
         return "util"
     if module == "octarm_gym.envs.tasks":
         # the task table: pure data the utility layer (registration) reads; ranked there, so

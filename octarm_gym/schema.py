@@ -1,0 +1,166 @@
+"""One way to declare and validate a config: a pydantic model per config, one-line errors.
+
+A config is declared as a :class:`Schema` (a pydantic v2 model with ``extra="forbid"`` and
+strict types: ``True`` is not a number, ``"3"`` is not an int); each field's docstring or
+``Field(description=...)`` says what it means. :func:`read_yaml` reads a YAML file and
+remembers the line of every key; :func:`validate` checks data against a schema and turns the
+first pydantic error into one line naming the file, the line and the key::
+
+    configs/leaderboard.yaml:12: key 'tasks.tracking.episodes': Input should be a valid integer, got 'x'
+    configs/leaderboard.yaml:3: key 'episdoes': unknown key; did you mean 'episodes'?
+
+Validators raise ``ValueError`` with the message the user should read; it appears after
+the key as written.
+"""
+
+from __future__ import annotations
+
+import difflib
+import types
+import typing
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+from pydantic import BaseModel, ConfigDict, ValidationError
+
+__all__ = ["Schema", "Lines", "read_yaml", "validate", "error_line"]
+
+M = TypeVar("M", bound=BaseModel)
+Lines = dict[tuple[str, ...], int]  # key path (as strings) -> 1-based line of the key
+
+
+class Schema(BaseModel):
+    """Base of every config schema: unknown keys are errors, types are strict."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True,
+                              use_attribute_docstrings=True)
+
+
+def _record(node: yaml.Node, path: tuple[str, ...], lines: Lines) -> None:
+    if isinstance(node, yaml.MappingNode):
+        for key, value in node.value:
+            if isinstance(key, yaml.ScalarNode):
+                sub = (*path, str(key.value))
+                lines.setdefault(sub, key.start_mark.line + 1)
+                _record(value, sub, lines)
+    elif isinstance(node, yaml.SequenceNode):
+        for i, item in enumerate(node.value):
+            sub = (*path, str(i))
+            lines.setdefault(sub, item.start_mark.line + 1)
+            _record(item, sub, lines)
+
+
+def read_yaml(path: str | Path) -> tuple[Any, Lines]:
+    """The parsed YAML document of ``path`` and the line of each of its keys (YAML errors as
+    PyYAML raises them, with the file, line and column)."""
+    with Path(path).open() as fh:
+        loader = yaml.SafeLoader(fh)
+        try:
+            node = loader.get_single_node()
+            data = None if node is None else loader.construct_document(node)
+        finally:
+            loader.dispose()
+    lines: Lines = {(): 1 if node is None else node.start_mark.line + 1}
+    if node is not None:
+        _record(node, (), lines)
+    return data, lines
+
+
+def _unwrap(ann: Any) -> Any:
+    """The schema (or mapping / list) inside ``Optional[...]``, ``Annotated[...]``, unions."""
+    origin = typing.get_origin(ann)
+    if origin is typing.Annotated:
+        return _unwrap(typing.get_args(ann)[0])
+    if origin in (typing.Union, types.UnionType):
+        for arg in typing.get_args(ann):
+            inner = _unwrap(arg)
+            if _is_schema(inner) or typing.get_origin(inner) in (dict, list):
+                return inner
+    return ann
+
+
+def _is_schema(t: Any) -> bool:
+    return isinstance(t, type) and issubclass(t, BaseModel)
+
+
+def _keys_at(model: type[BaseModel], path: tuple[str, ...]) -> list[str]:
+    """The keys a schema allows at ``path`` (empty if the path leads to no schema)."""
+    t: Any = model
+    for part in path:
+        t = _unwrap(t)
+        if _is_schema(t):
+            field = next((f for n, f in t.model_fields.items() if (f.alias or n) == part), None)
+            if field is None:
+                return []
+            t = field.annotation
+        elif typing.get_origin(t) in (dict, Mapping):
+            t = typing.get_args(t)[1]
+        elif typing.get_origin(t) is list:
+            t = typing.get_args(t)[0]
+        else:
+            return []
+    t = _unwrap(t)
+    return [f.alias or n for n, f in t.model_fields.items()] if _is_schema(t) else []
+
+
+def _data_path(data: Any, loc: tuple[Any, ...]) -> tuple[str, ...]:
+    """The part of a pydantic error location that is a path in ``data`` (union members'
+    tags dropped); a key the data lacks (missing or unknown) ends the path."""
+    out: list[str] = []
+    node = data
+    for part in loc:
+        if isinstance(node, Mapping):
+            out.append(str(part))
+            if part not in node:
+                break
+            node = node[part]
+        elif isinstance(node, list) and isinstance(part, int):
+            out.append(str(part))
+            if not 0 <= part < len(node):
+                break
+            node = node[part]
+    return tuple(out)
+
+
+def _message(err: Mapping[str, Any], model: type[BaseModel], path: tuple[str, ...]) -> str:
+    kind, msg = err["type"], str(err["msg"])
+    if kind == "extra_forbidden":
+        allowed = _keys_at(model, path[:-1])
+        near = difflib.get_close_matches(path[-1], allowed, n=1)
+        hint = f"did you mean {near[0]!r}?" if near else f"allowed keys are {sorted(allowed)}"
+        return f"unknown key; {hint}"
+    if kind == "missing":
+        return "missing (a required key)"
+    for prefix in ("Value error, ", "Assertion failed, "):
+        if msg.startswith(prefix):
+            return msg[len(prefix):]
+    return f"{msg}, got {err.get('input')!r}"
+
+
+def error_line(exc: ValidationError, model: type[BaseModel], data: Any, source: str,
+               lines: Lines | None = None, prefix: tuple[str, ...] = ()) -> str:
+    """The first error of ``exc`` as ``SOURCE:LINE: key 'a.b': message`` (``prefix``: the
+    path of ``data`` inside the file, for a schema that checks one block of it)."""
+    err = exc.errors(include_url=False)[0]
+    path = _data_path(data, tuple(err["loc"]))
+    full = (*prefix, *path)
+    line = None
+    if lines:
+        for n in range(len(full), -1, -1):  # the key, else the nearest enclosing key
+            if full[:n] in lines:
+                line = lines[full[:n]]
+                break
+    where = source if line is None else f"{source}:{line}"
+    text = _message(err, model, path)
+    return f"{where}: key {'.'.join(full)!r}: {text}" if full else f"{where}: {text}"
+
+
+def validate(model: type[M], data: Any, source: str, lines: Lines | None = None,
+             prefix: tuple[str, ...] = ()) -> M:
+    """``data`` as a ``model``, else a one-line ValueError (see :func:`error_line`)."""
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        raise ValueError(error_line(exc, model, data, source, lines, prefix)) from None
