@@ -35,11 +35,13 @@ import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import yaml
+from pydantic import AfterValidator, ConfigDict, Field, RootModel, model_validator
 
 from octarm_gym.files import atomic_write_text, to_jsonable, write_json
+from octarm_gym.schema import Lines, Schema, read_yaml, validate
 
 __all__ = ["Param", "SearchSpace", "load_space", "TrialRecord", "TuneOutputs", "OPTUNA_INSTALL",
            "require_optuna", "run_process_study", "run_ray_study", "trial_dir_name"]
@@ -146,59 +148,90 @@ class SearchSpace:
         return out
 
 
-def _number(v: Any, where: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise ValueError(f"{where} must be a finite number, got {v!r}")
-    return float(v)
+KEY = re.compile(r"[A-Za-z_][\w]*(\.[A-Za-z_]\w*)*")
+KIND_KEYS = {"categorical": ("type", "choices"), "float": ("type", "low", "high", "log", "step"),
+             "int": ("type", "low", "high", "log", "step")}
 
 
-def parse_space(data: Any, source: str = "search space") -> SearchSpace:
-    """A validated :class:`SearchSpace` from a parsed YAML mapping (ValueError naming the
-    key and what is allowed)."""
-    if not isinstance(data, Mapping) or not data:
-        raise ValueError(f"{source}: expected a mapping of config keys to distributions")
-    params = []
-    for key, spec in data.items():
-        where = f"{source}: {key}"
-        if not isinstance(key, str) or not re.fullmatch(r"[A-Za-z_][\w]*(\.[A-Za-z_]\w*)*", key):
-            raise ValueError(f"{source}: {key!r} is not a config key (e.g. learning_rate, "
-                             f"policy_kwargs.net_arch, octarm.seed)")
+def _config_key(key: str) -> str:
+    if not KEY.fullmatch(key):
+        raise ValueError(f"{key!r} is not a config key (e.g. learning_rate, "
+                         f"policy_kwargs.net_arch, octarm.seed)")
+    return key
+
+
+class Distribution(Schema):
+    """The distribution of one searched config key."""
+
+    type: Literal["float", "int", "categorical"]
+    """``float`` and ``int``: between ``low`` and ``high``; ``categorical``: one of ``choices``"""
+    low: float | None = Field(None, allow_inf_nan=False)
+    high: float | None = Field(None, allow_inf_nan=False)
+    log: bool = False
+    """sample on a log scale (``low > 0``)"""
+    step: float | None = Field(None, allow_inf_nan=False, gt=0)
+    """the grid of the values (not with ``log``)"""
+    choices: list[Any] | None = None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _kind_and_keys(cls, spec: Any) -> Any:
         if not isinstance(spec, Mapping):
-            raise ValueError(f"{where}: expected a mapping with 'type' ({list(TYPES)}), got "
-                             f"{spec!r}")
+            raise ValueError(f"expected a mapping with 'type' ({list(TYPES)}), got {spec!r}")
         kind = spec.get("type")
         if kind not in TYPES:
-            raise ValueError(f"{where}: type must be one of {list(TYPES)}, got {kind!r}")
-        if kind == "categorical":
-            allowed = {"type", "choices"}
-            choices = spec.get("choices")
-            if not isinstance(choices, list) or not choices:
-                raise ValueError(f"{where}: choices must be a non-empty list")
-            param = Param(key, kind, choices=tuple(choices))
-        else:
-            allowed = {"type", "low", "high", "log", "step"}
-            low, high = _number(spec.get("low"), f"{where}.low"), _number(spec.get("high"),
-                                                                          f"{where}.high")
-            if not low < high:
-                raise ValueError(f"{where}: low ({low:g}) must be below high ({high:g})")
-            log_ = spec.get("log", False)
-            if not isinstance(log_, bool):
-                raise ValueError(f"{where}.log must be true or false, got {log_!r}")
-            if log_ and low <= 0:
-                raise ValueError(f"{where}: a log scale needs low > 0, got {low:g}")
-            step = spec.get("step")
-            if step is not None:
-                step = _number(step, f"{where}.step")
-                if step <= 0 or log_:
-                    raise ValueError(f"{where}.step must be > 0 and without log, got {step!r}")
-            if kind == "int" and (low != int(low) or high != int(high)):
-                raise ValueError(f"{where}: an int distribution needs integer low and high")
-            param = Param(key, kind, low, high, log_, step)
-        unknown = sorted(set(spec) - allowed)
+            raise ValueError(f"type must be one of {list(TYPES)}, got {kind!r}")
+        if kind == "categorical" and not (isinstance(spec.get("choices"), list)
+                                          and spec["choices"]):
+            raise ValueError("choices must be a non-empty list")
+        unknown = sorted(set(spec) - set(KIND_KEYS[kind]))
         if unknown:
-            raise ValueError(f"{where}: unknown key(s) {unknown}; allowed keys are "
-                             f"{sorted(allowed)}")
-        params.append(param)
+            raise ValueError(f"unknown key(s) {unknown}; allowed keys are "
+                             f"{sorted(KIND_KEYS[kind])}")
+        return spec
+
+    @model_validator(mode="after")
+    def _range(self) -> Distribution:
+        if self.type == "categorical":
+            return self
+        low, high = self.low, self.high
+        if low is None or high is None:
+            raise ValueError("low and high must be finite numbers")
+        if not low < high:
+            raise ValueError(f"low ({low:g}) must be below high ({high:g})")
+        if self.log and low <= 0:
+            raise ValueError(f"a log scale needs low > 0, got {low:g}")
+        if self.step is not None and self.log:
+            raise ValueError(f"step must be > 0 and without log, got {self.step!r}")
+        if self.type == "int" and (low != int(low) or high != int(high)):
+            raise ValueError("an int distribution needs integer low and high")
+        return self
+
+
+class SpaceSchema(RootModel[dict[Annotated[str, AfterValidator(_config_key)], Distribution]]):
+    """A search space: config keys as written for ``--set``, each with its distribution."""
+
+    model_config = ConfigDict(strict=True)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _not_empty(cls, data: Any) -> Any:
+        if not isinstance(data, Mapping) or not data:
+            raise ValueError("expected a mapping of config keys to distributions")
+        return data
+
+
+def parse_space(data: Any, source: str = "search space", lines: Lines | None = None
+                ) -> SearchSpace:
+    """A validated :class:`SearchSpace` from a parsed YAML mapping (ValueError naming the
+    file, line and key, and what is allowed)."""
+    space = validate(SpaceSchema, data, source, lines)
+    params = []
+    for key, d in space.root.items():
+        if d.type == "categorical":
+            params.append(Param(key, d.type, choices=tuple(d.choices or ())))
+        else:
+            params.append(Param(key, d.type, d.low, d.high, d.log, d.step))
     return SearchSpace(tuple(params), source)
 
 
@@ -216,9 +249,8 @@ def load_space(path_or_algo: str | Path) -> SearchSpace:
         except FileNotFoundError:
             raise ValueError(f"--space {path_or_algo}: no such file, nor a packaged search "
                              f"space (configs/tune/ has {packaged_spaces()})") from None
-    from octarm_gym.config import load_yaml
-
-    return parse_space(load_yaml(path), str(path))  # YAML errors name the file and line
+    data, lines = read_yaml(path)  # YAML errors name the file, line and column
+    return parse_space(data, str(path), lines)
 
 
 def packaged_spaces() -> list[str]:

@@ -110,8 +110,12 @@ def _data_path(data: Any, loc: tuple[Any, ...]) -> tuple[str, ...]:
     tags dropped); a key the data lacks (missing or unknown) ends the path."""
     out: list[str] = []
     node = data
-    for part in loc:
+    for i, part in enumerate(loc):
+        if part == "[key]":  # the error is in the key itself
+            continue
         if isinstance(node, Mapping):
+            if part not in node and i < len(loc) - 1:
+                continue  # a union member's tag: missing and unknown keys end a location
             out.append(str(part))
             if part not in node:
                 break

@@ -102,3 +102,13 @@ def test_the_packaged_search_spaces_fit_the_packaged_configs():
 def test_bad_search_spaces_name_the_problem(text, why):
     with pytest.raises(ValueError, match=why):
         parse_space(yaml.safe_load(text))
+
+
+def test_a_bad_search_space_file_names_file_line_and_key(tmp_path):
+    path = tmp_path / "space.yml"
+    path.write_text(SPACE.replace("n_epochs: {type: int, low: 1,", "n_epochs: {type: int, low: 1.5,"))
+    with pytest.raises(ValueError, match=rf"^{path}:2: key 'n_epochs': an int distribution needs"):
+        load_space(str(path))
+    path.write_text(SPACE.replace("high: 1.0e-3", "high: .inf"))
+    with pytest.raises(ValueError, match=rf"^{path}:1: key 'learning_rate.high': Input should be"):
+        load_space(str(path))
