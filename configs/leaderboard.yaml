@@ -70,6 +70,16 @@ scenarios:
     noise_snr_db: 40
   pneumatic:                     # actuator lag and saturation
     actuation: pneumatic
+  # the emulated rig (hardware/rig_env.py), only on the tasks the hardware layer runs: each
+  # policy through the deploy stack (encoder counts, the velocity filter, the allocation to
+  # regulator voltages, the safety supervisor, an in-process link) against the lockstep
+  # emulator, whose plant is the nominal one changed by a hidden calibration drawn from the
+  # episode's seed (hidden: seed) within the hidden_ranges of configs/hardware/emulator.yaml;
+  # the baselines run with the calibration's policy_defaults, as `octarm deploy` runs them.
+  # A safety stop is a failure ("safety stop (hard_limit): ..."). episodes: at most this many
+  # episodes per rig cell (a rig step costs about ten simulated ones; README "Sim-to-real").
+  rig:
+    rig: {episodes: 3, hidden: seed, calibration: octarm, emulator: {}}
 
 # names of the policy registry (the baselines: baselines/registry.py); a policy
 # runs only on the tasks it applies to. overrides: keyword arguments of its factory.

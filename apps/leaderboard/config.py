@@ -5,7 +5,10 @@ The config is plain data (see the YAML file for the commented schema):
 - ``tasks``: name -> ``{env_id, kwargs, rank_by}``: a Gymnasium id with its constructor
   kwargs, and the metric the ranking of that task sorts by.
 - ``scenarios``: name -> env kwargs merged over the task's kwargs (``nominal: {}``,
-  ``mismatch: {mismatch: {mass: [0.8, 1.2]}}``, ``noise: {noise_snr_db: 40}``, ...).
+  ``mismatch: {mismatch: {mass: [0.8, 1.2]}}``, ``noise: {noise_snr_db: 40}``, ...). A
+  scenario with a ``rig`` block (``{episodes, hidden, calibration, emulator}``) runs on the
+  emulated rig (:func:`octarm_gym.hardware.rig_env.make_rig_env`), only on the task table's
+  rig tasks, with at most ``episodes`` episodes per cell.
 - ``policies``: name (of the policy registry) -> ``{overrides: {...}}`` passed to its factory.
 - ``seeds``: the fixed seed list; episode ``i`` of every cell is ``env.reset(seed=seeds[i])``,
   so every policy sees the same episodes. ``episodes``: how many of them per cell.
@@ -35,6 +38,7 @@ from typing import Any
 
 from octarm_gym.apps.leaderboard.policies import PolicyRegistry
 from octarm_gym.config import check_keys, load_yaml
+from octarm_gym.envs.tasks import BY_ID
 from octarm_gym.evaluation.metrics import METRICS
 
 DEFAULT_CONFIG = "leaderboard.yaml"  # packaged as octarm_gym.configs (configs/ in the repo)
@@ -46,6 +50,8 @@ POLICY_KEYS = {"overrides"}
 BOOTSTRAP_KEYS = {"confidence", "resamples", "seed", "min_episodes"}
 PROFILE_KEYS = {"episodes", "seeds", "episode_seconds", "tasks", "scenarios", "policies"}
 COMPARISON_KEYS = {"title", "task", "policies", "scenarios"}
+RIG_KEY = "rig"  # a scenario with this block runs on the emulated rig
+RIG_KEYS = {"episodes", "hidden", "calibration", "emulator"}
 
 
 @dataclass(frozen=True)
@@ -102,6 +108,27 @@ class LeaderboardConfig:
     def episode_seeds(self) -> tuple[int, ...]:
         """The seeds of the episodes of every cell: the first ``episodes`` seeds."""
         return self.seeds[: self.episodes]
+
+    def rig_options(self, scenario: str) -> dict[str, Any] | None:
+        """The ``rig`` block of a scenario run on the emulated rig; None: the simulator."""
+        kwargs = self.scenarios[scenario]
+        return dict(kwargs[RIG_KEY] or {}) if RIG_KEY in kwargs else None
+
+    def scenario_seeds(self, scenario: str) -> tuple[int, ...]:
+        """The seeds of a scenario's cells: :attr:`episode_seeds`, at most the rig block's
+        ``episodes`` of them on the rig."""
+        rig = self.rig_options(scenario)
+        cap = None if rig is None else rig.get("episodes")
+        return self.episode_seeds if cap is None else self.episode_seeds[:cap]
+
+    def applies(self, task: str, scenario: str) -> bool:
+        """Whether ``scenario`` runs on ``task``: the task's scenario list, and a rig
+        scenario only on the tasks the hardware layer runs (the task table's ``rig``)."""
+        tc = self.tasks[task]
+        if not tc.applies_to(scenario):
+            return False
+        spec = BY_ID.get(tc.env_id)
+        return self.rig_options(scenario) is None or (spec is not None and spec.rig)
 
     def select(
         self,
@@ -292,6 +319,13 @@ def parse_config(data: Mapping[str, Any], registry: PolicyRegistry,
                                        allow_none=False).items()}
     if not scenarios:
         raise ValueError(f"{source}: 'scenarios' is empty")
+    for name, kw in scenarios.items():
+        if RIG_KEY in kw:
+            where = f"{source}: scenarios.{name}.{RIG_KEY}"
+            kw[RIG_KEY] = _mapping(kw[RIG_KEY], where)
+            check_keys(kw[RIG_KEY], RIG_KEYS, where)
+            if kw[RIG_KEY].get("episodes") is not None:
+                _positive_int(kw[RIG_KEY]["episodes"], f"{where}.episodes")
     for name, tc in tasks.items():
         if tc.scenarios is not None:
             if not isinstance(tc.scenarios, (list, tuple)):

@@ -176,6 +176,18 @@ def _md_table(family: str, rows: Sequence[dict[str, Any]]) -> list[str]:
     return lines
 
 
+def rig_note(plan: Plan, scenarios: Sequence[str]) -> str:
+    """The one sentence of ``leaderboard.md`` on what the rig ``scenarios``' rows add."""
+    names = ", ".join(f"`{s}`" for s in scenarios)
+    counts = sorted({len(plan.config.scenario_seeds(s)) for s in scenarios})
+    return (f"Rows of {names} run each policy through the OctArm's deploy stack (encoder "
+            "counts, the velocity filter, the allocation to regulator voltages, the safety "
+            "supervisor, a transport) against the lockstep emulator, whose plant differs from "
+            "the nominal model the policies know by a hidden calibration drawn per seed: they "
+            "show what a policy does on the arm itself, a safety stop counting as a failure "
+            f"({'/'.join(map(str, counts))} episode(s) per cell).")
+
+
 def markdown(plan: Plan, rows: Sequence[dict[str, Any]], meta: dict[str, Any]) -> str:
     """``leaderboard.md``: per task, the benchmark.md-shaped table."""
     cfg = plan.config
@@ -197,6 +209,10 @@ def markdown(plan: Plan, rows: Sequence[dict[str, Any]], meta: dict[str, Any]) -
               "failure rate first, then the task's ranking metric; a failed episode's metrics "
               "cover the time until it failed. Rows marked ERROR (the policy raised) are not "
               "ranked: they follow the ranked rows.", ""]
+    rigs = [s for s in cfg.scenarios
+            if cfg.rig_options(s) is not None and any(r["scenario"] == s for r in rows)]
+    if rigs:
+        lines += [rig_note(plan, rigs), ""]
     not_run = [task for task in cfg.tasks if not any(r["task"] == task for r in rows)]
     for task, tc in cfg.tasks.items():
         family = plan.families[task]

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from octarm_gym.apps.backends import Backend, ProcessBackend
-from octarm_gym.apps.leaderboard.config import LeaderboardConfig
+from octarm_gym.apps.leaderboard.config import RIG_KEY, LeaderboardConfig
 from octarm_gym.apps.leaderboard.policies import PolicyEntry, PolicyRegistry
 from octarm_gym.apps.progress import progress_bar
 from octarm_gym.envs.interfaces import TaskEnv
@@ -34,6 +34,7 @@ from octarm_gym.evaluation.metrics import TASKS, episode_metrics, error_signal, 
 from octarm_gym.evaluation.rollout import Rollout, rollout, seed_globals
 
 log = logging.getLogger(__name__)
+EnvFactory = Callable[..., Any]  # (env_id, seed, env_kwargs) -> env
 
 
 @dataclass(frozen=True, eq=False)
@@ -53,6 +54,8 @@ class EpisodeSpec:
     overrides: dict[str, Any] = field(default_factory=dict)
     episode_seconds: float = 10.0
     curve_points: int = 200
+    # ``(env_id, seed, env_kwargs) -> env`` (picklable), e.g. the emulated rig; None: gym.make
+    env_factory: EnvFactory | None = None
 
     @property
     def key(self) -> tuple[str, str, str, int]:
@@ -113,9 +116,31 @@ def ensure_envs_registered() -> None:
 
 
 def env_kwargs(cfg: LeaderboardConfig, task: str, scenario: str) -> dict[str, Any]:
-    """The task's kwargs, then the scenario's, then ``episode_seconds``."""
-    return {**cfg.tasks[task].kwargs, **cfg.scenarios[scenario],
-            "episode_seconds": cfg.episode_seconds}
+    """The task's kwargs, then the scenario's (its ``rig`` block aside), then
+    ``episode_seconds``."""
+    scen = {k: v for k, v in cfg.scenarios[scenario].items() if k != RIG_KEY}
+    return {**cfg.tasks[task].kwargs, **scen, "episode_seconds": cfg.episode_seconds}
+
+
+def env_factory(cfg: LeaderboardConfig, scenario: str) -> EnvFactory | None:
+    """The env factory of a rig scenario (the hardware layer's emulated rig with the
+    scenario's ``rig`` options); None for a simulated scenario (``gymnasium.make``)."""
+    rig = cfg.rig_options(scenario)
+    if rig is None:
+        return None
+    from octarm_gym.hardware.rig_env import RigEnvFactory
+
+    return RigEnvFactory(**{k: v for k, v in rig.items() if k != "episodes"})
+
+
+def make_env(env_id: str, seed: int | None, kwargs: dict[str, Any],
+             factory: EnvFactory | None = None) -> Any:
+    """``factory(env_id, seed, kwargs)``, or ``gymnasium.make(env_id, **kwargs)`` without one
+    (kwargs copied: nothing an env mutates leaks into the next)."""
+    import gymnasium as gym
+
+    kwargs = copy.deepcopy(kwargs)
+    return gym.make(env_id, **kwargs) if factory is None else factory(env_id, seed, kwargs)
 
 
 def _check_policy(entry: PolicyEntry, env: TaskEnv, overrides: dict[str, Any], task: str) -> None:
@@ -129,12 +154,11 @@ def _check_policy(entry: PolicyEntry, env: TaskEnv, overrides: dict[str, Any], t
 
 
 def _probe(env_id: str, kwargs: dict[str, Any], where: str,
-           check: Callable[[str, Any], None] | None = None) -> str:
+           check: Callable[[str, Any], None] | None = None,
+           factory: EnvFactory | None = None) -> str:
     """Make the env once and return its task family; ``check(family, env)`` runs on it."""
-    import gymnasium as gym
-
     try:
-        env = gym.make(env_id, **copy.deepcopy(kwargs))
+        env = make_env(env_id, None, kwargs, factory)
     except Exception as exc:  # any reason the env cannot be made is a config error
         raise ValueError(f"{where}: cannot make {env_id!r} with {kwargs}: "
                          f"{type(exc).__name__}: {exc}") from None
@@ -159,10 +183,11 @@ def build_plan(cfg: LeaderboardConfig, registry: PolicyRegistry) -> Plan:
     """
     ensure_envs_registered()
     families: dict[str, str] = {}
-    skipped_scenarios = [(t, s) for t, tc in cfg.tasks.items() for s in cfg.scenarios
-                         if not tc.applies_to(s)]
+    skipped_scenarios = [(t, s) for t in cfg.tasks for s in cfg.scenarios
+                         if not cfg.applies(t, s)]
+    factories = {s: env_factory(cfg, s) for s in cfg.scenarios}
     for task, tc in cfg.tasks.items():
-        probes = [(s, env_kwargs(cfg, task, s)) for s in cfg.scenarios if tc.applies_to(s)]
+        probes = [(s, env_kwargs(cfg, task, s)) for s in cfg.scenarios if cfg.applies(task, s)]
         if not probes:  # no chosen scenario applies: the family still names the task
             probes = [("(none)", {**tc.kwargs, "episode_seconds": cfg.episode_seconds})]
 
@@ -174,7 +199,7 @@ def build_plan(cfg: LeaderboardConfig, registry: PolicyRegistry) -> Plan:
 
         for i, (scenario, kwargs) in enumerate(probes):
             fam = _probe(tc.env_id, kwargs, f"task {task!r}, scenario {scenario!r}",
-                         check_policies if i == 0 else None)
+                         check_policies if i == 0 else None, factories.get(scenario))
             if families.setdefault(task, fam) != fam:
                 raise ValueError(f"task {task!r}: scenario {scenario!r} changes the task "
                                  f"family from {families[task]!r} to {fam!r}")
@@ -191,16 +216,20 @@ def build_plan(cfg: LeaderboardConfig, registry: PolicyRegistry) -> Plan:
                 skipped.append((task, policy))
                 continue
             for si, scenario in enumerate(cfg.scenarios):
-                if not tc.applies_to(scenario):
+                if not cfg.applies(task, scenario):
                     continue
                 kwargs = env_kwargs(cfg, task, scenario)
-                for k, seed in enumerate(cfg.episode_seeds):
+                factory = factories[scenario]
+                # the rig's own settings of a baseline (its calibration), under the config's
+                cell_overrides = dict(overrides) if factory is None else \
+                    factory.policy_overrides(policy, overrides)
+                for k, seed in enumerate(cfg.scenario_seeds(scenario)):
                     specs.append(EpisodeSpec(
                         order=(ti, si, pi, k), task=task, family=families[task],
                         scenario=scenario, policy=policy, seed_index=k, seed=seed,
                         env_id=tc.env_id, env_kwargs=kwargs, entry=entry,
-                        overrides=dict(overrides), episode_seconds=cfg.episode_seconds,
-                        curve_points=cfg.curve_points))
+                        overrides=cell_overrides, episode_seconds=cfg.episode_seconds,
+                        curve_points=cfg.curve_points, env_factory=factory))
     specs.sort(key=lambda s: s.order)
     if skipped:
         log.debug("not applicable, skipped: %s", skipped)
@@ -220,8 +249,6 @@ def _curve(family: str, infos: list[dict[str, Any]], control_dt: float,
 def run_episode(spec: EpisodeSpec) -> EpisodeResult:
     """Run one episode (:func:`octarm_gym.evaluation.rollout.rollout`); an exception becomes an
     episode of status ``error`` with its text."""
-    import gymnasium as gym
-
     ensure_envs_registered()
     # policies that draw from the global generators see the same numbers in every process
     seed_globals(spec.seed)
@@ -230,7 +257,7 @@ def run_episode(spec: EpisodeSpec) -> EpisodeResult:
     env = None
     try:
         # copies: in-process, nothing an env or policy mutates leaks into the next episode
-        env = gym.make(spec.env_id, **copy.deepcopy(spec.env_kwargs))
+        env = make_env(spec.env_id, spec.seed, spec.env_kwargs, spec.env_factory)
         ro = Rollout.for_env(env)
         policy = spec.entry.make(env, **copy.deepcopy(spec.overrides))
         max_steps = int(math.ceil(spec.episode_seconds / ro.control_dt)) + 10  # safety cap
