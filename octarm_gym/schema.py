@@ -25,7 +25,7 @@ from typing import Any, TypeVar
 import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError
 
-__all__ = ["Schema", "Lines", "read_yaml", "validate", "error_line"]
+__all__ = ["Schema", "Lines", "read_yaml", "validate", "error_line", "load"]
 
 M = TypeVar("M", bound=BaseModel)
 Lines = dict[tuple[str, ...], int]  # key path (as strings) -> 1-based line of the key
@@ -147,7 +147,9 @@ def error_line(exc: ValidationError, model: type[BaseModel], data: Any, source: 
                lines: Lines | None = None, prefix: tuple[str, ...] = ()) -> str:
     """The first error of ``exc`` as ``SOURCE:LINE: key 'a.b': message`` (``prefix``: the
     path of ``data`` inside the file, for a schema that checks one block of it)."""
-    err = exc.errors(include_url=False)[0]
+    errors = exc.errors(include_url=False)
+    # a misspelt key is both unknown and missing: the unknown one says what to fix
+    err = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
     path = _data_path(data, tuple(err["loc"]))
     full = (*prefix, *path)
     line = None
@@ -168,3 +170,18 @@ def validate(model: type[M], data: Any, source: str, lines: Lines | None = None,
         return model.model_validate(data)
     except ValidationError as exc:
         raise ValueError(error_line(exc, model, data, source, lines, prefix)) from None
+
+
+def load(path_or_name: str | Path, model: type[M]) -> tuple[M, dict[str, Any]]:
+    """A YAML mapping from a file path or a packaged config name (as
+    :func:`octarm_gym.config.load_yaml`), validated as ``model``: the model and the data."""
+    from octarm_gym.config import config_path
+
+    path = Path(path_or_name)
+    if not path.is_file():
+        path = config_path(str(path_or_name))
+    data, lines = read_yaml(path)
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: expected a YAML mapping at the top level, got "
+                         f"{type(data).__name__}")
+    return validate(model, data, str(path), lines), data

@@ -81,3 +81,29 @@ def test_stochastic_policies_are_seeded_as_on_the_leaderboard():
     assert runs[0].steps == 20
     np.testing.assert_array_equal(runs[0].actions, runs[1].actions)  # the seed of the config
     assert np.ptp(runs[0].actions) > 0.5  # and they are random actions
+
+
+@pytest.mark.parametrize("chapter, old, new, where", [
+    ("chapter3", "seed: 0 ", "sed: 0 ", ":8: key 'sed': unknown key; did you mean 'seed'?"),
+    ("chapter3", "{baseline: sliding_mode, overrides: {}}", "{overrides: {}}",
+     ":18: key 'controllers.smc.baseline': missing"),
+    ("chapter4", "snapshots: 6", "snapshots: 4", ":10: key 'snapshots': snapshots must be 6"),
+    ("chapter4", "    tip: [", "    q0: [0, 0, 0, 0, 0, 0]\n    tip: [",
+     ":34: key 'cases.fig4_7': needs exactly one of 'q0' or 'tip'"),
+    ("chapter5", "figure_run: noisy", "figure_run: loud",
+     ":29: key 'figure_run': figure_run 'loud' is not one of the runs"),
+    ("chapter5", "seconds: 20.0", "seconds: -1", ":17: key 'runs.noisy.seconds': Input should"),
+])
+def test_a_bad_study_config_names_file_line_and_key(tmp_path, chapter, old, new, where):
+    import importlib
+
+    from octarm_gym.config import config_path
+
+    mod = importlib.import_module(f"octarm_gym.apps.reproduce.{chapter}")
+    text = config_path(f"reproduce/{chapter}.yaml").read_text()
+    assert old in text
+    path = tmp_path / "study.yaml"
+    path.write_text(text.replace(old, new, 1))
+    with pytest.raises(ValueError) as info:
+        mod.load_study(path)
+    assert str(info.value).startswith(f"{path}{where}"), info.value

@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pydantic import NonNegativeInt, PositiveFloat, PositiveInt
 
 from octarm_gym.apps.reproduce.common import (
     PLANAR_DOF_LABELS,
@@ -42,17 +43,13 @@ from octarm_gym.apps.reproduce.common import (
     plot_dof_grid,
     save_figure,
 )
-from octarm_gym.config import check_exact_keys, check_keys, load_yaml
 from octarm_gym.envs.config import MODELS
 from octarm_gym.evaluation.rollout import Rollout, rollout
+from octarm_gym.schema import Schema, load
 
 log = logging.getLogger(__name__)
 
 CONFIG = "reproduce/chapter3.yaml"
-TOP_KEYS = {"env_id", "control_hz", "seed", "final_window", "mismatch_plant_scale",
-            "scenarios", "controllers"}
-SCENARIO_KEYS = {"trajectory", "mismatch", "seconds", "quick_seconds"}
-CONTROLLER_KEYS = {"baseline", "overrides"}
 # thesis figure numbers (errors, control) per controller label and trajectory
 THESIS_FIGURES = {
     ("pd", "thesis_sim"): ("3.1", "3.2"),
@@ -74,17 +71,40 @@ __all__ = ["run", "load_study", "run_case", "make_env", "count_episodes", "MODEL
 
 
 # ---------------------------------------------------------------------------- config
+class Scenario(Schema):
+    """One scenario: the reference trajectory, the plant, the durations."""
+
+    trajectory: str
+    mismatch: bool
+    """the plant scaled by ``mismatch_plant_scale`` (else the nominal model)"""
+    seconds: PositiveFloat
+    quick_seconds: PositiveFloat
+    """the episode of ``--quick``"""
+
+
+class Controller(Schema):
+    """One controller: a baseline and its overrides of the baseline's YAML defaults."""
+
+    baseline: str
+    overrides: dict[str, Any] = {}
+
+
+class Study(Schema):
+    """``configs/reproduce/chapter3.yaml`` (the file's comments say what each key is)."""
+
+    env_id: str
+    control_hz: PositiveInt
+    seed: NonNegativeInt
+    final_window: PositiveFloat
+    mismatch_plant_scale: dict[str, PositiveFloat]
+    scenarios: dict[str, Scenario]
+    controllers: dict[str, Controller]
+
+
 def load_study(path: str | Path = CONFIG) -> dict[str, Any]:
-    """The study config (validated): scenarios, controllers, loop rate, mismatch."""
-    cfg = load_yaml(path)
-    check_exact_keys(cfg, TOP_KEYS, str(path))
-    for name, sc in cfg["scenarios"].items():
-        check_keys(sc, SCENARIO_KEYS, f"{path}: scenarios.{name}")
-    for name, c in cfg["controllers"].items():
-        check_keys(c, CONTROLLER_KEYS, f"{path}: controllers.{name}")
-        if "baseline" not in c:
-            raise ValueError(f"{path}: controllers.{name} needs a 'baseline'")
-    return cfg
+    """The study config (validated by :class:`Study`): scenarios, controllers, loop rate,
+    mismatch."""
+    return load(path, Study)[1]
 
 
 def count_episodes(config: str | Path = CONFIG) -> int:

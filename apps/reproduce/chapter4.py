@@ -30,17 +30,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pydantic import NonNegativeInt, PositiveFloat, PositiveInt, field_validator, model_validator
 
 from octarm_gym.apps.reproduce.common import new_figure, save_figure
-from octarm_gym.config import check_exact_keys, check_keys, load_yaml
 from octarm_gym.evaluation.rollout import Rollout, rollout
+from octarm_gym.schema import Schema, load
 
 log = logging.getLogger(__name__)
 
 CONFIG = "reproduce/chapter4.yaml"
-TOP_KEYS = {"env_id", "control_hz", "seed", "goal_distance", "snapshots", "baseline",
-            "overrides", "compare_first_order", "cases"}
-CASE_KEYS = {"mode", "title", "q0", "tip", "q0_guess", "seconds", "quick_seconds"}
 Q_NAMES = ("s1", "k1", "phi1", "s2", "k2", "phi2")
 Q_UNITS = ("m", "1/m", "rad", "m", "1/m", "rad")
 THESIS_FIGURE = {"cc": "4.4", "cl": "4.5", "co": "4.6", "general": "4.7"}
@@ -52,21 +50,52 @@ __all__ = ["run", "load_study", "make_env", "solve_initial_configuration", "run_
 
 
 # ---------------------------------------------------------------------------- config
+class Case(Schema):
+    """One self-motion case: the mode and the initial configuration (``q0``, or a ``tip`` to
+    reach from ``q0_guess``)."""
+
+    mode: str
+    title: str
+    q0: list[float] | None = None
+    tip: list[float] | None = None
+    q0_guess: list[float] | None = None
+    seconds: PositiveFloat
+    quick_seconds: PositiveFloat
+
+    @model_validator(mode="after")
+    def _start(self) -> Case:
+        if (self.q0 is None) == (self.tip is None):
+            raise ValueError("needs exactly one of 'q0' or 'tip' (with 'q0_guess')")
+        if self.tip is not None and self.q0_guess is None:
+            raise ValueError("gives a 'tip' but no 'q0_guess'")
+        return self
+
+
+class Study(Schema):
+    """``configs/reproduce/chapter4.yaml`` (the file's comments say what each key is)."""
+
+    env_id: str
+    control_hz: PositiveInt
+    seed: NonNegativeInt
+    goal_distance: list[float]
+    snapshots: int
+    """time-lapse panels: 6, the thesis's 2 x 3 grid"""
+    baseline: str
+    overrides: dict[str, Any]
+    compare_first_order: bool
+    cases: dict[str, Case]
+
+    @field_validator("snapshots")
+    @classmethod
+    def _six(cls, v: int) -> int:
+        if v != 6:
+            raise ValueError(f"snapshots must be 6 (the thesis's 2 x 3 time lapse), got {v!r}")
+        return v
+
+
 def load_study(path: str | Path = CONFIG) -> dict[str, Any]:
-    """The study config (validated)."""
-    cfg = load_yaml(path)
-    check_exact_keys(cfg, TOP_KEYS, str(path))
-    if int(cfg["snapshots"]) != 6:
-        raise ValueError(f"{path}: snapshots must be 6 (the thesis's 2 x 3 time lapse), "
-                         f"got {cfg['snapshots']!r}")
-    for name, case in cfg["cases"].items():
-        check_keys(case, CASE_KEYS, f"{path}: cases.{name}")
-        if ("q0" in case) == ("tip" in case):
-            raise ValueError(f"{path}: cases.{name} needs exactly one of 'q0' or 'tip' "
-                             "(with 'q0_guess')")
-        if "tip" in case and "q0_guess" not in case:
-            raise ValueError(f"{path}: cases.{name} gives a 'tip' but no 'q0_guess'")
-    return cfg
+    """The study config (validated by :class:`Study`)."""
+    return load(path, Study)[1]
 
 
 def count_episodes(config: str | Path = CONFIG) -> int:

@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pydantic import NonNegativeInt, PositiveFloat, PositiveInt, ValidationInfo, field_validator
 
 from octarm_gym.apps.reproduce.common import (
     PLANAR_FORCE_UNITS,
@@ -37,32 +38,54 @@ from octarm_gym.apps.reproduce.common import (
     plot_dof_grid,
     save_figure,
 )
-from octarm_gym.config import check_exact_keys, check_keys, load_yaml
 from octarm_gym.evaluation.rollout import Rollout, rollout
+from octarm_gym.schema import Schema, load
 
 log = logging.getLogger(__name__)
 
 CONFIG = "reproduce/chapter5.yaml"
-TOP_KEYS = {"env_id", "trajectory", "control_hz", "seed", "baseline", "final_window", "runs",
-            "figure_run", "reference_run", "e2_fit_window"}
-RUN_KEYS = {"noise_snr_db", "overrides", "seconds", "quick_seconds"}
 AXES = ("X", "Z")
 
 __all__ = ["run", "load_study", "make_env", "run_case", "decay_fits", "count_episodes"]
 
 
 # ---------------------------------------------------------------------------- config
+class Run(Schema):
+    """One run: the sensor noise, the baseline's overrides, the durations."""
+
+    noise_snr_db: float | None
+    """additive white Gaussian sensor noise (dB), null: none"""
+    overrides: dict[str, Any] = {}
+    seconds: PositiveFloat
+    quick_seconds: PositiveFloat
+
+
+class Study(Schema):
+    """``configs/reproduce/chapter5.yaml`` (the file's comments say what each key is)."""
+
+    env_id: str
+    trajectory: str
+    control_hz: PositiveInt
+    seed: NonNegativeInt
+    baseline: str
+    final_window: PositiveFloat
+    runs: dict[str, Run]
+    figure_run: str
+    reference_run: str
+    e2_fit_window: list[float]
+
+    @field_validator("figure_run", "reference_run")
+    @classmethod
+    def _a_run(cls, v: str, info: ValidationInfo) -> str:
+        runs = info.data.get("runs", {})
+        if v not in runs:
+            raise ValueError(f"{info.field_name} {v!r} is not one of the runs {list(runs)}")
+        return v
+
+
 def load_study(path: str | Path = CONFIG) -> dict[str, Any]:
-    """The study config (validated)."""
-    cfg = load_yaml(path)
-    check_exact_keys(cfg, TOP_KEYS, str(path))
-    for name, r in cfg["runs"].items():
-        check_keys(r, RUN_KEYS, f"{path}: runs.{name}")
-    for key in ("figure_run", "reference_run"):
-        if cfg[key] not in cfg["runs"]:
-            raise ValueError(f"{path}: {key} {cfg[key]!r} is not one of the runs "
-                             f"{list(cfg['runs'])}")
-    return cfg
+    """The study config (validated by :class:`Study`)."""
+    return load(path, Study)[1]
 
 
 def make_env(cfg: dict[str, Any], spec: dict[str, Any], seconds: float) -> Any:
