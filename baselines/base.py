@@ -13,6 +13,11 @@ counting how often the command left the action limits (:attr:`BaselinePolicy.sat
 Subclasses implement :meth:`BaselinePolicy.command` on a batch ``(B, obs_dim)`` and return
 ``(B, action_dim)``; :meth:`BaselinePolicy.predict` handles single observations, shape
 checks, the mapping to actions and the bookkeeping.
+
+Actuator-aware option (``actuator_aware=True``, the ``*_lag_comp`` baselines): a pneumatic arm
+delivers generalized forces through a first-order pressure lag; the command then passes
+through the bounded lead of :mod:`octarm_gym.baselines.actuator` built from the env's nominal
+actuator lag (a no-op, bit for bit, when the env's actuation is ideal forces).
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from octarm_gym.baselines.actuator import LagCompensator, make_compensator
 from octarm_gym.envs.config import TASKS
 from octarm_gym.envs.interfaces import TaskEnv
 
@@ -65,6 +71,11 @@ class BaselinePolicy:
             policy attributes are read: ``task``, ``obs_slices``, ``action_scale``,
             ``nominal_model``, ``control_dt``, ``observation_space``, ``action_space``.
 
+        actuator_aware: compensate the nominal pressure lag of a pneumatic actuator
+            (:class:`~octarm_gym.baselines.actuator.LagCompensator`); only for policies whose
+            command is the generalized forces.
+        lead_bound: the compensator's high-frequency gain bound, >= 1.
+
     Class attributes of subclasses: ``name`` (registry name), ``tasks`` (the task families
     the policy applies to), ``required_obs`` (the ``obs_slices`` keys it reads).
     """
@@ -73,7 +84,8 @@ class BaselinePolicy:
     tasks: ClassVar[tuple[str, ...]] = TASKS
     required_obs: ClassVar[tuple[str, ...]] = ()
 
-    def __init__(self, env: TaskEnv) -> None:
+    def __init__(self, env: TaskEnv, actuator_aware: bool = False,
+                 lead_bound: float = 2.0) -> None:
         u = getattr(env, "unwrapped", env)
         self.task: str | None = getattr(u, "task", None)
         if self.task not in self.tasks:
@@ -109,6 +121,17 @@ class BaselinePolicy:
         self._calls = 0
         self._saturated = 0
         self._warned_nonfinite = False
+        if not isinstance(actuator_aware, bool):
+            raise ValueError(f"{self.name}: actuator_aware must be true or false, "
+                             f"got {actuator_aware!r}")
+        self.actuator_aware = actuator_aware
+        self.lag_compensator: LagCompensator | None = None
+        if actuator_aware:
+            try:
+                self.lag_compensator = make_compensator(env, self.control_dt, lead_bound,
+                                                        self.action_scale)
+            except ValueError as exc:
+                raise ValueError(f"{self.name}: {exc}") from None
 
     # ------------------------------------------------------------------ to override
     def command(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
@@ -127,7 +150,8 @@ class BaselinePolicy:
         Returns ``(action, state)`` with ``action`` of shape ``(action_dim,)`` or
         ``(B, action_dim)`` in the action space's dtype, and ``state`` passed through (these
         policies are not recurrent). ``episode_start`` is accepted for stable-baselines3
-        compatibility and ignored (no policy here keeps per-episode memory).
+        compatibility; it only restarts the rows' lag compensator (``actuator_aware``), the
+        one per-episode memory a baseline keeps besides :meth:`reset`'s.
         Raises a ValueError naming the expected shape when the observation has another.
         """
         obs = np.asarray(observation, dtype=float)
@@ -141,6 +165,10 @@ class BaselinePolicy:
         if cmd.shape != (batch.shape[0], self.action_dim):  # pragma: no cover - a bug
             raise RuntimeError(f"{self.name}.command returned shape {cmd.shape}, "
                                f"expected {(batch.shape[0], self.action_dim)}")
+        if self.lag_compensator is not None:
+            if episode_start is not None:
+                self.lag_compensator.reset(np.asarray(episode_start, dtype=bool))
+            cmd = self.lag_compensator(cmd)
         action, exceeded = self.command_to_action(cmd)
         self._calls += batch.shape[0]
         self._saturated += int(np.count_nonzero(exceeded))
@@ -170,6 +198,8 @@ class BaselinePolicy:
         """Start a new episode: clear the saturation counters and any internal state."""
         self._calls = 0
         self._saturated = 0
+        if self.lag_compensator is not None:
+            self.lag_compensator.reset()
         self._reset_state(seed)
 
     @property
@@ -229,8 +259,8 @@ class TrackingPolicy(BaselinePolicy):
     tasks: ClassVar[tuple[str, ...]] = ("tracking", "spatial_tracking")
     required_obs: ClassVar[tuple[str, ...]] = TRACKING_OBS
 
-    def __init__(self, env: Any) -> None:
-        super().__init__(env)
+    def __init__(self, env: Any, actuator_aware: bool = False, lead_bound: float = 2.0) -> None:
+        super().__init__(env, actuator_aware=actuator_aware, lead_bound=lead_bound)
         self.n_dof = self.model_dof()
 
     def dof_gain(self, name: str, value: Any, positive: bool = True) -> np.ndarray:

@@ -35,12 +35,15 @@ class ComputedTorquePD(TrackingPolicy):
         kp: proportional gains ``diag(Kp)`` [1/s^2], a number or one per DOF (on the spatial
             arm also the planar order, each curvature gain for both ``kx`` and ``ky``).
         kv: derivative gains ``diag(Kv)`` [1/s], likewise.
+        actuator_aware, lead_bound: compensate the nominal pressure lag
+            (:class:`~octarm_gym.baselines.base.BaselinePolicy`).
     """
 
     name = "computed_torque_pd"
 
-    def __init__(self, env: TaskEnv, kp: Any, kv: Any) -> None:
-        super().__init__(env)
+    def __init__(self, env: TaskEnv, kp: Any, kv: Any, actuator_aware: bool = False,
+                 lead_bound: float = 2.0) -> None:
+        super().__init__(env, actuator_aware=actuator_aware, lead_bound=lead_bound)
         self.kp = self.dof_gain("kp", kp)
         self.kv = self.dof_gain("kv", kv)
 

@@ -31,6 +31,12 @@ REGISTRY: dict[str, tuple[str, tuple[str, ...]]] = {
     # the same law with the boundary layer sat(r/phi) on (configs: extends sliding_mode)
     "sliding_mode_boundary_layer": ("octarm_gym.baselines.sliding_mode:SlidingModeController",
                                     ("tracking", "spatial_tracking")),
+    # the same laws with the pneumatic pressure lag compensated (configs: actuator_aware: true)
+    "computed_torque_pd_lag_comp": ("octarm_gym.baselines.computed_torque:ComputedTorquePD",
+                                    ("tracking", "spatial_tracking")),
+    "sliding_mode_boundary_layer_lag_comp": (
+        "octarm_gym.baselines.sliding_mode:SlidingModeController",
+        ("tracking", "spatial_tracking")),
     "teleop_feedback_linearization": ("octarm_gym.baselines.teleop:TeleopFeedbackLinearization",
                                       ("teleop",)),
     "resolved_rate_self_motion": ("octarm_gym.baselines.self_motion:ResolvedRateSelfMotion",

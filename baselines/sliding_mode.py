@@ -104,14 +104,17 @@ class SlidingModeController(TrackingPolicy):
         form: ``"proof"`` (``N_hat qd_r``, default) or ``"printed"`` (``N_hat qd``).
         boundary_layer: None (pure ``sgn``), a width (number or per DOF), or ``"auto"``.
         boundary_layer_factor: ``c`` of the ``"auto"`` width, > 0.
+        actuator_aware, lead_bound: compensate the nominal pressure lag
+            (:class:`~octarm_gym.baselines.base.BaselinePolicy`).
     """
 
     name = "sliding_mode"
 
     def __init__(self, env: TaskEnv, alpha: Any, eta: Any, delta: float = 0.25,
                  form: str = "proof", boundary_layer: Any = None,
-                 boundary_layer_factor: float = 1.0) -> None:
-        super().__init__(env)
+                 boundary_layer_factor: float = 1.0, actuator_aware: bool = False,
+                 lead_bound: float = 2.0) -> None:
+        super().__init__(env, actuator_aware=actuator_aware, lead_bound=lead_bound)
         n = self.n_dof
         self.alpha = self.dof_gain("alpha", alpha)
         self.eta = self.dof_gain("eta", eta)

@@ -87,6 +87,8 @@ policies:
   computed_torque_pd: {overrides: {}}
   sliding_mode: {overrides: {}}
   sliding_mode_boundary_layer: {overrides: {}}
+  computed_torque_pd_lag_comp: {overrides: {}}              # pneumatic lag compensated
+  sliding_mode_boundary_layer_lag_comp: {overrides: {}}
   teleop_feedback_linearization: {overrides: {}}
   resolved_rate_self_motion: {overrides: {}}
   resolved_rate_reach: {overrides: {}}

@@ -3,3 +3,9 @@
 # for every DOF. Closed loop with the exact model: edd + kv edot + kp e = 0 per DOF.
 kp: [10.0, 100.0, 10.0, 100.0, 500.0, 100.0]   # 1/s^2
 kv: [50.0, 50.0, 50.0, 50.0, 50.0, 50.0]       # 1/s
+# Pneumatic actuation delivers the forces through the regulators' pressure lag: true passes the
+# command through a bounded lead (T s + 1) / (T s / lead_bound + 1) on the nominal lag T of the
+# env's actuator model (baselines/actuator.py; no-op, bit for bit, on ideal forces).
+actuator_aware: false
+lead_bound: 2.0          # high-frequency gain bound of the lead (sensor noise amplified <= this);
+                         # 4 tracks sines better on most seeds but drives seed 1 out of its limits

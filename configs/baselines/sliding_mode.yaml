@@ -12,3 +12,7 @@ form: proof              # "proof": N_hat qd_r (docs/MODEL.md section 5); "print
 # (and worse at the envs' default 100 Hz); "auto" is what makes it converge there.
 boundary_layer: null
 boundary_layer_factor: 1.0
+# true: compensate the nominal pressure lag with the bounded lead of baselines/actuator.py
+# (see computed_torque_pd.yaml); no-op, bit for bit, on ideal forces.
+actuator_aware: false
+lead_bound: 2.0

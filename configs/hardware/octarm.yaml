@@ -80,6 +80,7 @@ watchdog:
 policy_defaults:
   sliding_mode: {boundary_layer: auto, boundary_layer_factor: 3.0}
   sliding_mode_boundary_layer: {boundary_layer_factor: 3.0}
+  sliding_mode_boundary_layer_lag_comp: {boundary_layer_factor: 3.0}
 
 # Start-up and shut-down
 run:
