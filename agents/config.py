@@ -48,13 +48,16 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from pydantic import Field, NonNegativeInt, PositiveFloat, PositiveInt, field_validator
 
 from octarm_gym.agents.residual import RESIDUAL_WRAPPER, ResidualSpec
 from octarm_gym.config import check_keys, config_path
 from octarm_gym.envs.tasks import BY_ID, TASK_SPECS
+from octarm_gym.schema import Lines, Schema, read_yaml, validate
 
 __all__ = [
-    "ALGOS", "OFF_POLICY", "RUN_DEFAULTS", "AgentConfig", "load_agent_config", "parse_agent_config",
+    "ALGOS", "OFF_POLICY", "RUN_DEFAULTS", "RunSection", "ResidualKwargs", "AgentConfig",
+    "load_agent_config", "parse_agent_config",
     "apply_overrides", "agent_config_names", "agent_config_name", "env_family",
 ]
 
@@ -92,34 +95,69 @@ _NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")
 ACTIVATIONS = ("ReLU", "Tanh", "ELU", "LeakyReLU", "SiLU", "GELU", "Sigmoid", "Softplus")
 
 RUN_SECTION = "octarm"
+
+
+class RunSection(Schema):
+    """The ``octarm`` block: what ``octarm train`` needs besides rl-zoo3's hyperparameters."""
+
+    algo: str
+    """one of :data:`ALGOS`"""
+    seed: NonNegativeInt = 0
+    """vec env and model seed (octarm train --seed overrides)"""
+    device: str = "cpu"
+    torch_threads: PositiveInt = 1
+    """torch.set_num_threads during training"""
+    torch_mkldnn: bool = False
+    """torch's oneDNN backend: off by default; on aarch64 CPUs its per-call overhead makes the
+    small-batch MLPs of these agents ~25x slower (a 16 x 30 x 64 linear: 280 us vs 12 us)"""
+    checkpoint_freq: PositiveInt = 50_000
+    """env steps between checkpoints (a kill loses at most this)"""
+    keep_checkpoints: PositiveInt = 2
+    """checkpoints kept (the newest)"""
+    eval_freq: NonNegativeInt = 50_000
+    """env steps between evaluations (0: none)"""
+    eval_episodes: PositiveInt = 5
+    """validation seeds per evaluation"""
+    eval_task: str | None = None
+    """leaderboard task (configs/leaderboard.yaml) to evaluate on"""
+    eval_scenario: str = "nominal"
+    eval_episode_seconds: PositiveFloat | None = None
+    """None: the leaderboard's episode_seconds"""
+    log_interval: int | None = None
+    """SB3 learn(log_interval): None = the algorithm's default"""
+    tensorboard: bool = True
+    """TensorBoard logs under <run>/tb (needs the tensorboard package)"""
+    description: str = ""
+
+    @field_validator("algo")
+    @classmethod
+    def _known_algo(cls, v: str) -> str:
+        if v not in ALGOS:
+            raise ValueError(f"unknown algorithm {v!r}; valid ones are {list(ALGOS)}")
+        return v
+
+
 # the octarm block: key -> default (None: no default / optional)
 RUN_DEFAULTS: dict[str, Any] = {
-    "algo": None,                 # required: one of ALGOS
-    "seed": 0,                    # vec env and model seed (octarm train --seed overrides)
-    "device": "cpu",
-    "torch_threads": 1,           # torch.set_num_threads during training
-    # torch's oneDNN backend: off by default; on aarch64 CPUs its per-call overhead makes the
-    # small-batch MLPs of these agents ~25x slower (a 16 x 30 x 64 linear: 280 us vs 12 us)
-    "torch_mkldnn": False,
-    "checkpoint_freq": 50_000,    # env steps between checkpoints (a kill loses at most this)
-    "keep_checkpoints": 2,        # checkpoints kept (the newest)
-    "eval_freq": 50_000,          # env steps between evaluations (0: none)
-    "eval_episodes": 5,           # leaderboard seeds per evaluation
-    "eval_task": None,            # leaderboard task (configs/leaderboard.yaml) to evaluate on
-    "eval_scenario": "nominal",
-    "eval_episode_seconds": None,  # None: the leaderboard's episode_seconds
-    "log_interval": None,         # SB3 learn(log_interval): None = the algorithm's default
-    "tensorboard": True,          # TensorBoard logs under <run>/tb (needs the tensorboard package)
-    "description": "",
-}
-RUN_TYPES: dict[str, tuple[type, ...]] = {
-    "algo": (str,), "seed": (int,), "device": (str,), "torch_threads": (int,),
-    "torch_mkldnn": (bool,),
-    "checkpoint_freq": (int,), "keep_checkpoints": (int,), "eval_freq": (int,),
-    "eval_episodes": (int,), "eval_task": (str, type(None)), "eval_scenario": (str,),
-    "eval_episode_seconds": (int, float, type(None)), "log_interval": (int, type(None)),
-    "tensorboard": (bool,), "description": (str,),
-}
+    k: (None if f.is_required() else f.default) for k, f in RunSection.model_fields.items()}
+
+
+class ResidualKwargs(Schema):
+    """The residual wrapper's arguments: the baseline and the residual's scale."""
+
+    residual_to: str
+    """a baseline of the task"""
+    residual_scale: float = Field(allow_inf_nan=False)
+    """the policy's action times this is added to the baseline's"""
+
+    @field_validator("residual_scale")
+    @classmethod
+    def _positive(cls, v: float) -> float:
+        if not v > 0:
+            raise ValueError(f"residual_scale must be a number > 0, got {v!r}")
+        return v
+
+
 # env id -> task family, from the task table (which imports no env: torch- and gym-free)
 ENV_FAMILIES = {spec.id: spec.family for spec in TASK_SPECS}
 
@@ -430,33 +468,29 @@ def _wrappers(value: Any) -> list[tuple[str, dict[str, Any]]]:
     return out
 
 
-def _check_residual(value: Any, family: str, where: str) -> None:
+def _check_residual(value: Any, family: str, where: str, source: str,
+                    prefix: tuple[str, ...], lines: Lines | None) -> None:
     from octarm_gym.baselines.registry import BASELINES, baseline_tasks
 
     wrappers = _wrappers(value)
-    for name, kwargs in wrappers:
+    for i, (name, kwargs) in enumerate(wrappers):
         if name != RESIDUAL_WRAPPER:
             raise ValueError(f"{where}.env_wrapper: unknown wrapper {name!r}; the allowed "
                              f"wrapper is {RESIDUAL_WRAPPER!r}")
-        w = f"{where}.env_wrapper.{name}"
-        check_keys(kwargs, {"residual_to", "residual_scale"}, w)
-        for key in ("residual_to", "residual_scale"):
-            if key not in kwargs:
-                raise ValueError(f"{w}: missing key {key!r}")
+        at = (str(i),) if isinstance(value, list) else ()
+        validate(ResidualKwargs, kwargs, source, lines, prefix=(*prefix, "env_wrapper", *at, name))
         base = kwargs["residual_to"]
         usable = [b for b in BASELINES if family in baseline_tasks(b)]
         if base not in usable:
-            raise ValueError(f"{w}.residual_to: {base!r} is not a baseline of the "
-                             f"{family!r} task; valid ones are {usable}")
-        scale = kwargs["residual_scale"]
-        if (isinstance(scale, bool) or not isinstance(scale, (int, float))
-                or not (math.isfinite(scale) and scale > 0)):
-            raise ValueError(f"{w}.residual_scale must be a number > 0, got {scale!r}")
+            raise ValueError(f"{where}.env_wrapper.{name}.residual_to: {base!r} is not a "
+                             f"baseline of the {family!r} task; valid ones are {usable}")
     if len(wrappers) > 1:
         raise ValueError(f"{where}.env_wrapper: at most one residual wrapper, got {len(wrappers)}")
 
 
-def _check_hyperparams(hp: dict[str, Any], algo: str, family: str, where: str) -> None:
+def _check_hyperparams(hp: dict[str, Any], algo: str, family: str, source: str,
+                       env_id: str, lines: Lines | None = None) -> None:
+    where = f"{source}: {env_id}"
     params = _algo_parameters(algo)
     allowed = set(ZOO_KEYS) | set(params)
     if algo not in OFF_POLICY:
@@ -511,36 +545,13 @@ def _check_hyperparams(hp: dict[str, Any], algo: str, family: str, where: str) -
         if isinstance(std, bool) or not isinstance(std, (int, float)) or not std > 0:
             raise ValueError(f"{where}.noise_std must be a number > 0 with noise_type, "
                              f"got {std!r}")
-    _check_residual(hp.get("env_wrapper"), family, where)
+    _check_residual(hp.get("env_wrapper"), family, where, source, (env_id,), lines)
 
 
-def _check_run(run: dict[str, Any], where: str) -> dict[str, Any]:
-    check_keys(run, set(RUN_DEFAULTS), where)
-    out = {**RUN_DEFAULTS, **run}
-    if out["algo"] is None:
-        raise ValueError(f"{where}: missing key 'algo' (one of {list(ALGOS)})")
-    if out["algo"] not in ALGOS:
-        raise ValueError(f"{where}.algo: unknown algorithm {out['algo']!r}; valid ones are "
-                         f"{list(ALGOS)}")
-    for key, types_ in RUN_TYPES.items():
-        value = out[key]
-        ok = isinstance(value, types_) and not (isinstance(value, bool) and bool not in types_)
-        if not ok:
-            names = [t.__name__.replace("NoneType", "null") for t in types_]
-            raise ValueError(f"{where}.{key} must be {' | '.join(names)}, got {value!r}")
-    for key, minimum in (("torch_threads", 1), ("checkpoint_freq", 1), ("keep_checkpoints", 1),
-                         ("eval_freq", 0), ("eval_episodes", 1), ("seed", 0)):
-        if out[key] < minimum:
-            raise ValueError(f"{where}.{key} must be >= {minimum}, got {out[key]!r}")
-    if out["eval_episode_seconds"] is not None and not out["eval_episode_seconds"] > 0:
-        raise ValueError(f"{where}.eval_episode_seconds must be > 0, got "
-                         f"{out['eval_episode_seconds']!r}")
-    return out
-
-
-def parse_agent_config(data: Any, source: str = "agent config", name: str = "agent"
-                       ) -> AgentConfig:
-    """Validate a parsed YAML mapping; see the module docstring for the format."""
+def parse_agent_config(data: Any, source: str = "agent config", name: str = "agent",
+                       lines: Lines | None = None) -> AgentConfig:
+    """Validate a parsed YAML mapping (``lines``: of its keys in ``source``, for the errors);
+    see the module docstring for the format."""
     if not isinstance(data, Mapping):
         raise ValueError(f"{source}: expected a mapping at the top level, got "
                          f"{type(data).__name__}")
@@ -551,7 +562,8 @@ def parse_agent_config(data: Any, source: str = "agent config", name: str = "age
                          f"'algo', one of {list(ALGOS)})")
     if not isinstance(run, Mapping):
         raise ValueError(f"{source}: {RUN_SECTION} must be a mapping, got {run!r}")
-    run = _check_run(dict(run), f"{source}: {RUN_SECTION}")
+    validate(RunSection, run, source, lines, prefix=(RUN_SECTION,))
+    run = {**RUN_DEFAULTS, **run}  # as written (an int stays an int), defaults filled in
     env_ids = [k for k in data if k in ENV_FAMILIES]
     others = [k for k in data if k not in ENV_FAMILIES]
     if len(env_ids) != 1:
@@ -566,7 +578,7 @@ def parse_agent_config(data: Any, source: str = "agent config", name: str = "age
     if not isinstance(hp, Mapping):
         raise ValueError(f"{source}: {env_id} must be a mapping of hyperparameters, got {hp!r}")
     hp = dict(hp)
-    _check_hyperparams(hp, run["algo"], env_family(env_id), f"{source}: {env_id}")
+    _check_hyperparams(hp, run["algo"], env_family(env_id), source, env_id, lines)
     return AgentConfig(env_id=env_id, hyperparams=hp, run=run, name=name, source=source)
 
 
@@ -709,7 +721,7 @@ def load_agent_config(path_or_name: str | Path, overrides: Sequence[str] = ()) -
     """
     path = _resolve(path_or_name)
     try:
-        data = yaml.safe_load(path.read_text())
+        data, lines = read_yaml(path)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         at = f":{mark.line + 1}:{mark.column + 1}" if mark is not None else ""
@@ -720,4 +732,4 @@ def load_agent_config(path_or_name: str | Path, overrides: Sequence[str] = ()) -
     name = agent_config_name(path)
     if overrides:
         return _parse_with_overrides(data, list(overrides), str(path), name)
-    return parse_agent_config(data, source=str(path), name=name)
+    return parse_agent_config(data, source=str(path), name=name, lines=lines)

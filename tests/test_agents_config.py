@@ -81,8 +81,8 @@ BAD = [
     (_bad([ENV, "noise_type"], "normal"), ["noise_type", "allowed keys"]),  # PPO: no noise
     (_bad([ENV, "n_timesteps"], None, remove=True), ["missing key 'n_timesteps'"]),
     (_bad(["octarm", "algo"], "dqn"), ["unknown algorithm 'dqn'", "'ppo'", "'sac'"]),
-    (_bad(["octarm", "eval_freq"], "often"), ["octarm.eval_freq must be int"]),
-    (_bad(["octarm", "evall_freq"], 5), ["evall_freq", "allowed keys"]),
+    (_bad(["octarm", "eval_freq"], "often"), ["key 'octarm.eval_freq'", "valid integer"]),
+    (_bad(["octarm", "evall_freq"], 5), ["'octarm.evall_freq'", "did you mean 'eval_freq'"]),
     (_bad([ENV, "env_wrapper"], [{"my.Wrapper": {}}]), ["unknown wrapper 'my.Wrapper'"]),
     (_bad([ENV, "env_wrapper"], [{"octarm_gym.agents.residual_env.ResidualAction":
                                   {"residual_to": "teleop_feedback_linearization",
@@ -100,6 +100,22 @@ def test_a_bad_config_names_the_key_and_the_allowed_values(data, words):
         parse_agent_config(data, source="bad.yml")
     for w in words:
         assert w in str(exc.value), (w, str(exc.value))
+
+
+def test_a_bad_config_file_names_the_line_and_the_key(tmp_path):
+    text = ("OctArm/ConfigTracking-v0:\n  n_timesteps: 100\n  env_wrapper:\n"
+            "    - octarm_gym.agents.residual_env.ResidualAction:\n"
+            "        residual_to: computed_torque_pd\n        residual_scale: 0\n"
+            "octarm:\n  algo: ppo\n  seed: -1\n")
+    (tmp_path / "bad.yml").write_text(text)
+    with pytest.raises(ValueError, match=rf"^{tmp_path}/bad.yml:9: key 'octarm.seed': Input "
+                                         "should be greater than or equal to 0, got -1$"):
+        load_agent_config(tmp_path / "bad.yml")
+    (tmp_path / "bad.yml").write_text(text.replace("seed: -1", "seed: 1"))
+    with pytest.raises(ValueError, match=rf"^{tmp_path}/bad.yml:6: key 'OctArm/ConfigTracking-v0"
+                                         r"\.env_wrapper\.0\.octarm_gym.*residual_scale': "
+                                         "residual_scale must be a number > 0, got 0"):
+        load_agent_config(tmp_path / "bad.yml")
 
 
 def test_a_config_needs_one_env_block_and_the_octarm_block():
