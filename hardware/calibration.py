@@ -11,49 +11,54 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
+from pydantic import AfterValidator, Field, PositiveInt, model_validator
 
-from octarm_gym.config import check_exact_keys, check_keys, load_yaml
+from octarm_gym.config import config_path
 from octarm_gym.hardware.auth import AuthConfig, auth_config
 from octarm_gym.hardware.protocol import N_CHANNELS
+from octarm_gym.schema import Lines, Schema, read_yaml, validate
 
 DEFAULT_CALIBRATION = "octarm"
 _SECTIONS = N_CHANNELS // 3
-_TOP = {"pneumatic", "regulators", "encoders", "sensing", "limits", "watchdog", "run",
-        "quanser", "auth"}
-_PNEUMATIC = {"radius", "area", "p_max", "p_bias", "time_constant"}
 
 
-def _finite(where: str, value: Any, shape: tuple[int, ...] | None = None) -> np.ndarray:
+def _finite(value: Any, shape: tuple[int, ...] | None = None) -> np.ndarray:
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"{where} must be numbers, got {value!r}") from None
+        raise ValueError(f"must be numbers, got {value!r}") from None
     if shape is not None:
         if arr.ndim == 0:
             arr = np.full(shape, float(arr))
         if arr.shape != shape:
-            raise ValueError(f"{where} must be a number or have shape {shape}, got {arr.shape}")
+            raise ValueError(f"must be a number or have shape {shape}, got {arr.shape}")
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{where} must be finite, got {arr.tolist()}")
+        raise ValueError(f"must be finite, got {arr.tolist()}")
     arr.setflags(write=False)
     return arr
 
 
-def _positive(where: str, value: Any, shape: tuple[int, ...] | None = None,
-              allow_zero: bool = False) -> np.ndarray:
-    arr = _finite(where, value, shape)
-    if np.any(arr < 0) or (not allow_zero and np.any(arr == 0)):
-        raise ValueError(f"{where} must be {'>= 0' if allow_zero else '> 0'}, got {arr.tolist()}")
-    return arr
+def _numbers(shape: tuple[int, ...] | None = None, positive: bool = False) -> Any:
+    """A field type: finite numbers as a read-only array (a scalar broadcast to ``shape``),
+    all > 0 with ``positive``."""
+
+    def check(value: Any) -> np.ndarray:
+        arr = _finite(value, shape)
+        if positive and np.any(arr <= 0):
+            raise ValueError(f"must be > 0, got {arr.tolist()}")
+        return arr
+
+    return Annotated[Any, AfterValidator(check)]
 
 
-def _int(where: str, value: Any, minimum: int = 1) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise ValueError(f"{where} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Channels = _numbers((N_CHANNELS,))
+PositiveChannels = _numbers((N_CHANNELS,), positive=True)
+Sections = _numbers((_SECTIONS,), positive=True)
+SectionRanges = _numbers((_SECTIONS, 2), positive=True)
 
 
 @dataclass(frozen=True)
@@ -122,30 +127,33 @@ class Limits:
         return out
 
 
-@dataclass(frozen=True)
-class WatchdogConfig:
-    missed_periods: int
-    bad_packets: int
-    bad_window: int
-    echo_lag_periods: int
+class WatchdogConfig(Schema):
+    """The supervisor's watchdog (``watchdog:``): see the calibration YAML for each count."""
+
+    missed_periods: PositiveInt
+    bad_packets: PositiveInt
+    bad_window: PositiveInt
+    echo_lag_periods: PositiveInt
 
 
-@dataclass(frozen=True)
-class RunConfig:
-    control_hz: int
-    connect_timeout_s: float
-    preflight_s: float
-    ramp_s: float
-    vent_repeats: int
-    log_flush_s: float
-    spin_s: float
+class RunConfig(Schema):
+    """The run's timing (``run:``): see the calibration YAML for each entry."""
+
+    control_hz: PositiveInt
+    connect_timeout_s: Annotated[Finite, Field(gt=0)]
+    preflight_s: Annotated[Finite, Field(ge=0)]
+    ramp_s: Annotated[Finite, Field(ge=0)]
+    vent_repeats: PositiveInt
+    log_flush_s: Annotated[Finite, Field(gt=0)]
+    spin_s: Annotated[Finite, Field(ge=0)]
 
 
-@dataclass(frozen=True)
-class Sensing:
-    velocity_cutoff_hz: float
-    velocity_filter_order: int
-    planar_tolerance: float
+class Sensing(Schema):
+    """The state estimate (``sensing:``): velocity filter and planarity tolerance."""
+
+    velocity_cutoff_hz: Annotated[Finite, Field(gt=0)]
+    velocity_filter_order: PositiveInt
+    planar_tolerance: Annotated[Finite, Field(gt=0)]
 
 
 @dataclass(frozen=True)
@@ -178,122 +186,115 @@ class Calibration:
         return out
 
 
-def _regulators(d: Mapping[str, Any]) -> Regulators:
-    check_exact_keys(dict(d), {"gain", "offset", "v_min", "v_max", "v_vent", "slew_rate"},
-                     "regulators")
-    sh = (N_CHANNELS,)
-    r = Regulators(
-        gain=_finite("regulators.gain", d["gain"], sh),
-        offset=_finite("regulators.offset", d["offset"], sh),
-        v_min=_finite("regulators.v_min", d["v_min"], sh),
-        v_max=_finite("regulators.v_max", d["v_max"], sh),
-        v_vent=_finite("regulators.v_vent", d["v_vent"], sh),
-        slew_rate=_positive("regulators.slew_rate", d["slew_rate"], sh),
-    )
-    if np.any(r.gain == 0):
-        raise ValueError("regulators.gain must be non-zero on every channel")
-    if np.any(r.v_min >= r.v_max):
-        raise ValueError(f"regulators: v_min < v_max needed, got {r.v_min.tolist()}, "
-                         f"{r.v_max.tolist()}")
-    if np.any(r.v_vent < r.v_min) or np.any(r.v_vent > r.v_max):
-        raise ValueError(f"regulators.v_vent must lie in [v_min, v_max], got {r.v_vent.tolist()}")
-    return r
+class _RegulatorsBlock(Schema):
+    gain: Channels
+    offset: Channels
+    v_min: Channels
+    v_max: Channels
+    v_vent: Channels
+    slew_rate: PositiveChannels
+
+    @model_validator(mode="after")
+    def _consistent(self) -> _RegulatorsBlock:
+        if np.any(self.gain == 0):
+            raise ValueError("regulators.gain must be non-zero on every channel")
+        if np.any(self.v_min >= self.v_max):
+            raise ValueError(f"v_min < v_max needed, got {self.v_min.tolist()}, "
+                             f"{self.v_max.tolist()}")
+        if np.any(self.v_vent < self.v_min) or np.any(self.v_vent > self.v_max):
+            raise ValueError(f"regulators.v_vent must lie in [v_min, v_max], got "
+                             f"{self.v_vent.tolist()}")
+        return self
 
 
-def _encoders(d: Mapping[str, Any]) -> Encoders:
-    check_exact_keys(dict(d), {"metres_per_count", "zero_length", "length_range"}, "encoders")
-    sh = (N_CHANNELS,)
-    rng = _positive("encoders.length_range", d["length_range"])
-    if rng.shape != (2,) or rng[0] >= rng[1]:
-        raise ValueError(f"encoders.length_range must be [low, high] with low < high, got "
-                         f"{d['length_range']!r}")
-    mpc = _finite("encoders.metres_per_count", d["metres_per_count"], sh)
-    if np.any(mpc == 0):
-        raise ValueError("encoders.metres_per_count must be non-zero on every channel")
-    return Encoders(mpc, _finite("encoders.zero_length", d["zero_length"], sh),
-                    (float(rng[0]), float(rng[1])))
+class _EncodersBlock(Schema):
+    metres_per_count: Channels
+    zero_length: Channels
+    length_range: _numbers((2,), positive=True)
+
+    @model_validator(mode="after")
+    def _consistent(self) -> _EncodersBlock:
+        if self.length_range[0] >= self.length_range[1]:
+            raise ValueError(f"encoders.length_range must be [low, high] with low < high, got "
+                             f"{self.length_range.tolist()}")
+        if np.any(self.metres_per_count == 0):
+            raise ValueError("encoders.metres_per_count must be non-zero on every channel")
+        return self
 
 
-def _limits(d: Mapping[str, Any]) -> Limits:
-    check_exact_keys(dict(d), {"s_soft", "s_hard", "k_soft", "k_hard", "safe_hold_s"}, "limits")
-    s_soft = _positive("limits.s_soft", d["s_soft"], (_SECTIONS, 2))
-    s_hard = _positive("limits.s_hard", d["s_hard"], (_SECTIONS, 2))
-    k_soft = _positive("limits.k_soft", d["k_soft"], (_SECTIONS,))
-    k_hard = _positive("limits.k_hard", d["k_hard"], (_SECTIONS,))
-    if np.any(s_hard[:, 0] >= s_soft[:, 0]) or np.any(s_soft[:, 0] >= s_soft[:, 1]) \
-            or np.any(s_soft[:, 1] >= s_hard[:, 1]):
-        raise ValueError("limits: each section needs s_hard_low < s_soft_low < s_soft_high < "
-                         f"s_hard_high, got s_soft={s_soft.tolist()}, s_hard={s_hard.tolist()}")
-    if np.any(k_soft >= k_hard):
-        raise ValueError(f"limits: k_soft < k_hard needed, got {k_soft.tolist()}, "
-                         f"{k_hard.tolist()}")
-    hold = float(_positive("limits.safe_hold_s", d["safe_hold_s"], allow_zero=True))
-    return Limits(s_soft, s_hard, k_soft, k_hard, hold)
+class _LimitsBlock(Schema):
+    s_soft: SectionRanges
+    s_hard: SectionRanges
+    k_soft: Sections
+    k_hard: Sections
+    safe_hold_s: Annotated[Finite, Field(ge=0)]
+
+    @model_validator(mode="after")
+    def _nested(self) -> _LimitsBlock:
+        s_soft, s_hard = self.s_soft, self.s_hard
+        if np.any(s_hard[:, 0] >= s_soft[:, 0]) or np.any(s_soft[:, 0] >= s_soft[:, 1]) \
+                or np.any(s_soft[:, 1] >= s_hard[:, 1]):
+            raise ValueError("limits: each section needs s_hard_low < s_soft_low < s_soft_high "
+                             f"< s_hard_high, got s_soft={s_soft.tolist()}, "
+                             f"s_hard={s_hard.tolist()}")
+        if np.any(self.k_soft >= self.k_hard):
+            raise ValueError(f"limits: k_soft < k_hard needed, got {self.k_soft.tolist()}, "
+                             f"{self.k_hard.tolist()}")
+        return self
 
 
-def _sensing(d: Mapping[str, Any]) -> Sensing:
-    check_exact_keys(dict(d), {"velocity_cutoff_hz", "velocity_filter_order",
-                               "planar_tolerance"}, "sensing")
-    return Sensing(float(_positive("sensing.velocity_cutoff_hz", d["velocity_cutoff_hz"])),
-                   _int("sensing.velocity_filter_order", d["velocity_filter_order"]),
-                   float(_positive("sensing.planar_tolerance", d["planar_tolerance"])))
+class _PneumaticBlock(Schema):
+    """The rig's actuator constants over the task's ``pneumatic`` block (each optional)."""
+
+    radius: Any = None
+    area: Any = None
+    p_max: Any = None
+    p_bias: Any = None
+    time_constant: Any = None
 
 
-def _watchdog(d: Mapping[str, Any]) -> WatchdogConfig:
-    keys = ("missed_periods", "bad_packets", "bad_window", "echo_lag_periods")
-    check_exact_keys(dict(d), set(keys), "watchdog")
-    return WatchdogConfig(*(_int(f"watchdog.{k}", d[k]) for k in keys))
+class _QuanserBlock(Schema):
+    boards: Any = None
+    watchdog_s: Any = None
+    idle: Any = None
 
 
-def _run(d: Mapping[str, Any]) -> RunConfig:
-    keys = ("control_hz", "connect_timeout_s", "preflight_s", "ramp_s", "vent_repeats",
-            "log_flush_s", "spin_s")
-    check_exact_keys(dict(d), set(keys), "run")
-    return RunConfig(
-        control_hz=_int("run.control_hz", d["control_hz"]),
-        connect_timeout_s=float(_positive("run.connect_timeout_s", d["connect_timeout_s"])),
-        preflight_s=float(_positive("run.preflight_s", d["preflight_s"], allow_zero=True)),
-        ramp_s=float(_positive("run.ramp_s", d["ramp_s"], allow_zero=True)),
-        vent_repeats=_int("run.vent_repeats", d["vent_repeats"]),
-        log_flush_s=float(_positive("run.log_flush_s", d["log_flush_s"])),
-        spin_s=float(_positive("run.spin_s", d["spin_s"], allow_zero=True)),
-    )
+class CalibrationFile(Schema):
+    """A calibration file (``configs/hardware/<name>.yaml``; its comments say what each
+    entry is)."""
+
+    pneumatic: _PneumaticBlock | None
+    regulators: _RegulatorsBlock
+    encoders: _EncodersBlock
+    sensing: Sensing
+    limits: _LimitsBlock
+    watchdog: WatchdogConfig
+    run: RunConfig
+    quanser: _QuanserBlock
+    auth: dict[str, Any]
+    """where the rig key is (checked by :func:`octarm_gym.hardware.auth.auth_config`)"""
+    policy_defaults: dict[str, dict[str, Any]] | None = None
+    """baseline config overrides for this rig, applied by ``octarm deploy`` under ``--set``"""
 
 
-def _pneumatic(d: Any) -> dict[str, Any] | None:
-    if d is None:
-        return None
-    if not isinstance(d, Mapping):
-        raise ValueError(f"pneumatic must be null or a mapping, got {d!r}")
-    check_keys(dict(d), _PNEUMATIC, "pneumatic")
-    return dict(d)
-
-
-def _policy_defaults(d: Any) -> dict[str, dict[str, Any]]:
-    if d is None:
-        return {}
-    if not isinstance(d, Mapping) or not all(isinstance(v, Mapping) for v in d.values()):
-        raise ValueError(f"policy_defaults must map policy names to mappings of config "
-                         f"overrides, got {d!r}")
-    return {str(k): dict(v) for k, v in d.items()}
-
-
-def calibration_from_dict(data: Mapping[str, Any], name: str = "custom") -> Calibration:
-    """A validated :class:`Calibration` from a mapping of the YAML's layout."""
+def calibration_from_dict(data: Mapping[str, Any], name: str = "custom",
+                          source: str = "calibration", lines: Lines | None = None
+                          ) -> Calibration:
+    """A validated :class:`Calibration` from a mapping of the YAML's layout (``source`` and
+    ``lines``: the file and its keys' lines, for the errors)."""
     if not isinstance(data, Mapping):
         raise ValueError(f"a calibration must be a mapping, got {type(data).__name__}")
-    data = dict(data)
-    policy_defaults = _policy_defaults(data.pop("policy_defaults", None))
-    check_exact_keys(data, _TOP, "calibration")
-    for key in _TOP - {"pneumatic"}:
-        if not isinstance(data[key], Mapping):
-            raise ValueError(f"calibration.{key} must be a mapping, got {data[key]!r}")
-    quanser = dict(data["quanser"])
-    check_keys(quanser, {"boards", "watchdog_s", "idle"}, "quanser")
-    return Calibration(name, _pneumatic(data["pneumatic"]), _regulators(data["regulators"]),
-                       _encoders(data["encoders"]), _sensing(data["sensing"]),
-                       _limits(data["limits"]), _watchdog(data["watchdog"]), _run(data["run"]),
-                       quanser, auth_config(data["auth"]), policy_defaults)
+    cal = validate(CalibrationFile, dict(data), source, lines)
+    reg, enc, lim = cal.regulators, cal.encoders, cal.limits
+    return Calibration(
+        name, None if data["pneumatic"] is None else dict(data["pneumatic"]),
+        Regulators(reg.gain, reg.offset, reg.v_min, reg.v_max, reg.v_vent, reg.slew_rate),
+        Encoders(enc.metres_per_count, enc.zero_length,
+                 (float(enc.length_range[0]), float(enc.length_range[1]))),
+        cal.sensing, Limits(lim.s_soft, lim.s_hard, lim.k_soft, lim.k_hard,
+                            float(lim.safe_hold_s)),
+        cal.watchdog, cal.run, dict(data["quanser"]), auth_config(data["auth"]),
+        {str(k): dict(v) for k, v in (cal.policy_defaults or {}).items()})
 
 
 def load_calibration(source: str | Path | Mapping[str, Any] | Calibration | None = None
@@ -312,24 +313,25 @@ def load_calibration(source: str | Path | Mapping[str, Any] | Calibration | None
             raise ValueError(f"calibration {str(path)!r} is a folder, not a YAML file")
         if not path.is_file():
             raise ValueError(f"calibration file {str(path)!r} does not exist")
-        return calibration_from_dict(_read(path), path.stem)
+        return _from_file(path, path.stem)
     try:
-        data = load_yaml(f"hardware/{source}.yaml")
+        path = config_path(f"hardware/{source}.yaml")
     except FileNotFoundError:
         raise ValueError(f"unknown calibration {str(source)!r}: neither a YAML file nor a "
                          f"packaged name (configs/hardware/<name>.yaml)") from None
-    return calibration_from_dict(data, str(source))
+    return _from_file(path, str(source))
 
 
-def _read(path: Path) -> dict[str, Any]:
+def _from_file(path: Path, name: str) -> Calibration:
     import yaml
 
     try:
-        return load_yaml(path)
+        data, lines = read_yaml(path)
     except yaml.YAMLError as exc:
         raise ValueError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    return calibration_from_dict(data, name, str(path), lines)
 
 
 __all__ = ["DEFAULT_CALIBRATION", "Calibration", "Regulators", "Encoders", "Limits",
-           "WatchdogConfig", "RunConfig", "Sensing", "calibration_from_dict",
+           "WatchdogConfig", "RunConfig", "Sensing", "CalibrationFile", "calibration_from_dict",
            "load_calibration"]

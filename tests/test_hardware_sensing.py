@@ -164,3 +164,17 @@ def test_calibration_errors_name_the_key(tmp_path):
         load_calibration(tmp_path / "missing.yaml")
     with pytest.raises(ValueError, match="unknown calibration"):
         load_calibration("no_such_rig")
+
+
+def test_a_calibration_file_error_names_the_file_line_and_key(tmp_path):
+    from octarm_gym.config import config_path
+
+    text = config_path("hardware/octarm.yaml").read_text()
+    lines = text.splitlines()
+    n = next(i for i, line in enumerate(lines) if line.strip().startswith("velocity_filter_order:"))
+    lines[n] = lines[n].split(":")[0] + ": 0"
+    (tmp_path / "rig.yaml").write_text("\n".join(lines) + "\n")
+    with pytest.raises(ValueError, match=rf"^{tmp_path}/rig.yaml:{n + 1}: key "
+                                         r"'sensing.velocity_filter_order': Input should be "
+                                         r"greater than 0, got 0$"):
+        load_calibration(tmp_path / "rig.yaml")
