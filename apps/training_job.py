@@ -49,7 +49,7 @@ def train_run(cfg: Any, run_dir: Path, *, resume: bool = False,
                                          cache=Path(run_dir) / REFERENCE)
         if announce:
             print(f"evaluating every {cfg.run['eval_freq']:,} steps on {evaluator.task}/"
-                  f"{evaluator.scenario} ({cfg.run['eval_episodes']} leaderboard seeds), "
+                  f"{evaluator.scenario} ({cfg.run['eval_episodes']} validation seeds), "
                   f"strongest baseline {evaluator.reference_name}: {evaluator.rank_by} "
                   f"{evaluator.reference.get(evaluator.rank_by, float('nan')):.4g}",
                   flush=True)
@@ -121,7 +121,7 @@ def share_reference(cfg: Any, lb: str | None, group: Path, jobs: list[TrainJob],
 
     ev = LeaderboardEvaluator(cfg, lb, cache=group / REFERENCE, workers=workers)
     print(f"evaluating every {cfg.run['eval_freq']:,} steps on {ev.task}/{ev.scenario} "
-          f"({cfg.run['eval_episodes']} leaderboard seeds), strongest baseline "
+          f"({cfg.run['eval_episodes']} validation seeds), strongest baseline "
           f"{ev.reference_name}: {ev.rank_by} "
           f"{ev.reference.get(ev.rank_by, float('nan')):.4g}", flush=True)
     if not (group / REFERENCE).is_file():

@@ -5,6 +5,9 @@
 
 # fixed seed list; a cell runs the first `episodes` of them (--seeds / --episodes override)
 seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19]
+# the evaluation during training (checkpoint selection, `--checkpoint best`) runs the first
+# octarm.eval_episodes of these, disjoint from the test seeds above (checked on load)
+validation_seeds: [1000, 1001, 1002, 1003, 1004, 1005, 1006, 1007, 1008, 1009]
 episodes: 10
 episode_seconds: 10.0            # simulated seconds per episode (the env's episode_seconds)
 bootstrap:                       # confidence interval of the mean over episodes

@@ -31,6 +31,9 @@ MODELS = ("pcc", "appendix_d")
 RENDER_MODES = (None, "rgb_array", "human")
 # PlanarParams fields a mismatch range or a plant scale may multiply
 SCALABLE_FIELDS = ("mass", "s0", "ke", "kb", "damping_s", "damping_k", "radius")
+# actuator factors a mismatch range may draw (actuation="pneumatic" only): the pressure lag's
+# time constant and the regulators' force gain (commanded pressure per requested pressure)
+ACTUATOR_FIELDS = ("force_gain", "time_constant")
 # kwargs every task accepts (INTERFACES.md); the tasks add their own
 COMMON_KWARGS = ("episode_seconds", "control_hz", "trajectory", "mismatch", "plant_scale",
                  "noise_snr_db", "obs_delay_steps", "actuation", "gravity", "render_mode",
@@ -183,9 +186,10 @@ def check_plant_scale(value: Any, n: int) -> dict[str, np.ndarray]:
     return out
 
 
-def check_mismatch(value: Any, default: Mapping[str, Any], n: int
+def check_mismatch(value: Any, default: Mapping[str, Any], n: int, actuation: str = "torque"
                    ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """``{field: (low, high)}`` scale ranges (each ``(n,)``), sampled per episode and section."""
+    """``{field: (low, high)}`` scale ranges (each ``(n,)``), sampled per episode and section;
+    the :data:`ACTUATOR_FIELDS` only with ``actuation="pneumatic"``."""
     if value is None or value is False:
         return {}
     if value is True:
@@ -195,7 +199,10 @@ def check_mismatch(value: Any, default: Mapping[str, Any], n: int
                          f"got {value!r}")
     out = {}
     for key in sorted(value):
-        check_choice("mismatch field", key, SCALABLE_FIELDS)
+        check_choice("mismatch field", key, SCALABLE_FIELDS + ACTUATOR_FIELDS)
+        if key in ACTUATOR_FIELDS and actuation != "pneumatic":
+            raise ValueError(f"mismatch[{key!r}] scales the pneumatic actuator; it needs "
+                             f"actuation='pneumatic', got {actuation!r}")
         rng = value[key]
         if not (isinstance(rng, (list, tuple, np.ndarray)) and len(rng) == 2):
             raise ValueError(f"mismatch[{key!r}] must be a pair [low, high], got {rng!r}")
@@ -222,7 +229,7 @@ def per_dof(spec: Mapping[str, float], names: tuple[str, ...], where: str) -> np
 
 
 __all__ = [
-    "ACTUATIONS", "COMMON_KWARGS", "RENDER_MODES", "SCALABLE_FIELDS", "SECTION_FIELDS",
+    "ACTUATIONS", "ACTUATOR_FIELDS", "COMMON_KWARGS", "RENDER_MODES", "SCALABLE_FIELDS", "SECTION_FIELDS",
     "deep_merge", "load_task_config", "check_unknown_kwargs", "check_choice", "check_positive",
     "check_control_hz", "check_int_nonneg", "check_snr", "check_gravity",
     "check_nominal_params", "check_plant_scale", "check_mismatch", "per_dof",

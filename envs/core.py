@@ -94,7 +94,11 @@ class TaskCore(PlantSide, TaskSide):
             gravity=gravity)
         n = self.nominal_params.n_sections
         self.plant_scale = C.check_plant_scale(kw["plant_scale"], n)
-        self.mismatch = C.check_mismatch(kw["mismatch"], cfg["mismatch_default"], n)
+        self.mismatch = C.check_mismatch(kw["mismatch"], cfg["mismatch_default"], n,
+                                         self.actuation)
+        # this episode's actuator factors per row and section (PlantSide._draw_factors)
+        self.actuator_factors = {k: np.ones((self.B, n)) for k in C.ACTUATOR_FIELDS
+                                 if k in self.mismatch}
         self.model = C.check_choice("model", "pcc" if kw["model"] is None else kw["model"],
                                     C.MODELS)
         if self.model not in self.models:

@@ -36,6 +36,7 @@ class PlantSide:
     nominal_params: PlanarParams
     plant_scale: dict[str, np.ndarray]
     mismatch: dict[str, tuple[np.ndarray, np.ndarray]]
+    actuator_factors: dict[str, np.ndarray]
     actuation: str
     physics_dt: float
     n_substeps: int
@@ -85,10 +86,18 @@ class PlantSide:
                     f"{self.nominal_model.min_curvature} 1/m and a non-singular M)")
         return "diverged: " + str(STATUS_REASONS.get(code, code))
 
+    def _draw_factors(self, b: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
+        """Row ``b``'s mismatch factors of this episode (sorted fields, one per section):
+        the actuator ones are kept in ``actuator_factors``, the plant ones returned."""
+        factors = {k: rng.uniform(lo, hi) for k, (lo, hi) in self.mismatch.items()}
+        for key in self.actuator_factors:
+            self.actuator_factors[key][b] = factors.pop(key)
+        return factors
+
     def _sample_plant(self, b: int, rng: np.random.Generator) -> None:
         if not self.mismatch:
             return
-        factors = {k: rng.uniform(lo, hi) for k, (lo, hi) in self.mismatch.items()}
+        factors = self._draw_factors(b, rng)
         self._plants[b] = self._make_model(self._plant_base.scaled(**factors))
 
     def _plant_step(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, n_steps: int,
@@ -122,9 +131,14 @@ class PlantSide:
         else:
             act = self.pneumatic
             p_cmd = act.pressures(act.allocate(self.q, cmd))
+            gain = self.actuator_factors.get("force_gain")
+            if gain is not None:  # the regulators deliver gain x the pressure asked for
+                p_cmd = np.minimum(p_cmd * gain[:, :, None], act.params.p_max)
+            lag = self.actuator_factors.get("time_constant")
             q, qd, p, applied, status = act.substeps(
                 lambda q, qd, tau: self._plant_step(q, qd, tau, 1, rows), self.q, self.qd,
-                self.pressure, p_cmd, self.physics_dt, self.n_substeps)
+                self.pressure, p_cmd, self.physics_dt, self.n_substeps,
+                None if lag is None else act.params.time_constant * lag[:, :, None])
             if active is None:
                 self.pressure = p
             else:

@@ -83,7 +83,7 @@ def setup_spatial_arm(core: Any) -> None:
 
 def sample_spatial_plant(core: Any, b: int, rng: np.random.Generator) -> None:
     """Row ``b``'s mismatched plant for this episode (the draws of :meth:`TaskCore._sample_plant`)."""
-    factors = {k: rng.uniform(lo, hi) for k, (lo, hi) in core.mismatch.items()}
+    factors = core._draw_factors(b, rng)
     core._plants[b] = SpatialPCC(core._plant_base.scaled(**factors), gravity=core.gravity_vector,
                                  n_nodes=core.nominal_model.n_nodes)
 

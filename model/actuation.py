@@ -171,24 +171,29 @@ class PneumaticActuation:
         """``f = area * p`` [N], ``(..., n, 3)``."""
         return np.asarray(pressures, float) * self.params.area[:, None]
 
-    def lag_coefficients(self, dt: float) -> tuple[float, float]:
+    def lag_coefficients(self, dt: float, time_constant: np.ndarray | None = None
+                         ) -> tuple[np.ndarray, np.ndarray]:
         """``(e, m)``: over a step ``dt`` under a constant command ``p_cmd``,
-        ``p_end = p_cmd + (p - p_cmd) e`` and the step's mean ``p_cmd + (p - p_cmd) m``."""
-        T = self.params.time_constant
-        e = float(np.exp(-dt / T))
+        ``p_end = p_cmd + (p - p_cmd) e`` and the step's mean ``p_cmd + (p - p_cmd) m``
+        (``time_constant``: per-actuator lags broadcasting with ``p``; None: the params')."""
+        T = np.asarray(self.params.time_constant if time_constant is None else time_constant,
+                       float)
+        e = np.exp(-dt / T)
         return e, (1.0 - e) * T / dt
 
     def substeps(self, step: Callable, q: np.ndarray, qd: np.ndarray, p: np.ndarray,
-                 p_cmd: np.ndarray, dt: float, n_steps: int
+                 p_cmd: np.ndarray, dt: float, n_steps: int,
+                 time_constant: np.ndarray | None = None
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Advance ``n_steps`` physics steps of ``dt`` under a constant pressure command.
 
         ``step(q, qd, tau) -> (q, qd, status)`` advances the plant (rows ``(B, 2n)``) by one
         physics step; each step's force uses the step's mean lagged pressure. A row whose
         status turns non-zero keeps its last state and status. ``p, p_cmd (B, n, 3)``.
+        ``time_constant``: per-actuator lags (e.g. ``(B, n, 1)``; None: the params').
         Returns ``(q, qd, p, mean tau over the steps, status)``.
         """
-        e, m = self.lag_coefficients(dt)
+        e, m = self.lag_coefficients(dt, time_constant)
         status = np.zeros(q.shape[0], dtype=np.int64)
         applied = np.zeros_like(q)
         for _ in range(n_steps):

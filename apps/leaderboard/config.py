@@ -12,6 +12,8 @@ The config is plain data (see the YAML file for the commented schema):
 - ``policies``: name (of the policy registry) -> ``{overrides: {...}}`` passed to its factory.
 - ``seeds``: the fixed seed list; episode ``i`` of every cell is ``env.reset(seed=seeds[i])``,
   so every policy sees the same episodes. ``episodes``: how many of them per cell.
+- ``validation_seeds``: the seeds of the evaluation during training (checkpoint selection,
+  ``--checkpoint best``), disjoint from ``seeds`` (checked on load).
 - ``episode_seconds``, ``bootstrap`` (confidence, resamples, seed, min_episodes),
   ``curve_points`` (samples kept per episode for the error-curve plots).
 - ``quick``: a profile of overrides (``episodes``, ``seeds``, ``episode_seconds``, and
@@ -44,7 +46,7 @@ from octarm_gym.evaluation.metrics import METRICS
 DEFAULT_CONFIG = "leaderboard.yaml"  # packaged as octarm_gym.configs (configs/ in the repo)
 
 TOP_KEYS = {"tasks", "scenarios", "policies", "seeds", "episodes", "episode_seconds",
-            "bootstrap", "curve_points", "quick", "comparisons", "trained"}
+            "bootstrap", "curve_points", "quick", "comparisons", "trained", "validation_seeds"}
 TASK_KEYS = {"env_id", "kwargs", "rank_by", "scenarios"}
 POLICY_KEYS = {"overrides"}
 BOOTSTRAP_KEYS = {"confidence", "resamples", "seed", "min_episodes"}
@@ -103,6 +105,8 @@ class LeaderboardConfig:
     comparisons: tuple[Comparison, ...] = ()
     trained: tuple[str, ...] = ()  # paths of the learned agents' run directories / .onnx files
     source: str = ""
+    # seeds of the evaluation during training (checkpoint selection, tuning), disjoint from seeds
+    validation_seeds: tuple[int, ...] = ()
 
     @property
     def episode_seeds(self) -> tuple[int, ...]:
@@ -348,6 +352,11 @@ def parse_config(data: Mapping[str, Any], registry: PolicyRegistry,
         raise ValueError(f"{source}: 'policies' is empty")
 
     seeds = _seeds(data["seeds"], f"{source}: seeds")
+    validation = (_seeds(data["validation_seeds"], f"{source}: validation_seeds")
+                  if data.get("validation_seeds") is not None else ())
+    if set(validation) & set(seeds):
+        raise ValueError(f"{source}: validation_seeds must be disjoint from seeds (the test "
+                         f"seeds), both have {sorted(set(validation) & set(seeds))}")
     episodes = _positive_int(data.get("episodes", len(seeds)), f"{source}: episodes")
     seconds = _positive_float(data.get("episode_seconds", 10.0), f"{source}: episode_seconds")
     boot = _mapping(data.get("bootstrap"), f"{source}: bootstrap")
@@ -387,7 +396,8 @@ def parse_config(data: Mapping[str, Any], registry: PolicyRegistry,
     cfg = LeaderboardConfig(tasks=tasks, scenarios=scenarios, policies=policies, seeds=seeds,
                             episodes=episodes, episode_seconds=seconds, bootstrap=bootstrap,
                             curve_points=curve_points, quick=quick,
-                            comparisons=tuple(comparisons), trained=trained, source=source)
+                            comparisons=tuple(comparisons), trained=trained, source=source,
+                            validation_seeds=validation)
     cfg._check_episodes()
     if quick:  # check the profile now, not when --quick is first used
         try:

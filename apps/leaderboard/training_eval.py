@@ -1,8 +1,9 @@
-"""Evaluation during training with the leaderboard's own episodes, seeds and metrics.
+"""Evaluation during training with the leaderboard's episodes and metrics, on validation seeds.
 
 :class:`LeaderboardEvaluator` is the evaluator ``octarm train`` injects into
 :func:`octarm_gym.agents.train.train`: every ``eval_freq`` steps the current policy runs the
-first ``eval_episodes`` seeded episodes of one leaderboard task and scenario (the config's
+first ``eval_episodes`` episodes of the leaderboard's ``validation_seeds`` (never its test
+``seeds``) of one leaderboard task and scenario (the config's
 ``octarm.eval_task`` / ``eval_scenario``) through the leaderboard's runner, and is scored
 with its metrics and ranking (failure rate first, then the task's ``rank_by``). The
 strongest baseline on the same episodes (computed once, cached in the run directory) is
@@ -97,8 +98,12 @@ class LeaderboardEvaluator:
         lb = load_config(leaderboard_config, registry)
         task = choose_task(agent_cfg, lb)
         scenario = agent_cfg.run["eval_scenario"]
+        episodes = int(agent_cfg.run["eval_episodes"])
+        if len(lb.validation_seeds) < episodes:
+            raise ValueError(f"{lb.source}: octarm.eval_episodes={episodes} needs at least "
+                             f"{episodes} validation_seeds, got {list(lb.validation_seeds)}")
         self.selection = lb.select(registry, tasks=[task], scenarios=[scenario],
-                                   episodes=int(agent_cfg.run["eval_episodes"]),
+                                   episodes=episodes, seeds=lb.validation_seeds,
                                    episode_seconds=agent_cfg.run["eval_episode_seconds"])
         self.task, self.scenario = task, scenario
         self.rank_by = self.selection.tasks[task].rank_by
