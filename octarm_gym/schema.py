@@ -25,7 +25,7 @@ from typing import Any, TypeVar
 import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError
 
-__all__ = ["Schema", "Lines", "read_yaml", "validate", "error_line", "load"]
+__all__ = ["Schema", "Lines", "read_yaml", "read_mapping", "validate", "error_line", "load"]
 
 M = TypeVar("M", bound=BaseModel)
 Lines = dict[tuple[str, ...], int]  # key path (as strings) -> 1-based line of the key
@@ -172,9 +172,10 @@ def validate(model: type[M], data: Any, source: str, lines: Lines | None = None,
         raise ValueError(error_line(exc, model, data, source, lines, prefix)) from None
 
 
-def load(path_or_name: str | Path, model: type[M]) -> tuple[M, dict[str, Any]]:
+def read_mapping(path_or_name: str | Path) -> tuple[dict[str, Any], Lines, Path]:
     """A YAML mapping from a file path or a packaged config name (as
-    :func:`octarm_gym.config.load_yaml`), validated as ``model``: the model and the data."""
+    :func:`octarm_gym.config.load_yaml`), the lines of its keys and the file's path
+    (FileNotFoundError for neither)."""
     from octarm_gym.config import config_path
 
     path = Path(path_or_name)
@@ -184,4 +185,10 @@ def load(path_or_name: str | Path, model: type[M]) -> tuple[M, dict[str, Any]]:
     if not isinstance(data, dict):
         raise ValueError(f"{path}: expected a YAML mapping at the top level, got "
                          f"{type(data).__name__}")
+    return data, lines, path
+
+
+def load(path_or_name: str | Path, model: type[M]) -> tuple[M, dict[str, Any]]:
+    """:func:`read_mapping` validated as ``model``: the model and the data."""
+    data, lines, path = read_mapping(path_or_name)
     return validate(model, data, str(path), lines), data

@@ -57,7 +57,7 @@ def test_unknown_names_list_the_valid_ones(registry, kind, kwargs, valid):
 
 
 def test_invalid_configs_fail_at_load(registry):
-    with pytest.raises(ValueError, match=r"unknown key\(s\) \['episdoes'\]; allowed keys"):
+    with pytest.raises(ValueError, match=r"key 'episdoes': unknown key; did you mean 'episodes'\?"):
         parse_config(fake_config(episdoes=3), registry)
     bad = fake_config()
     bad["policies"]["ppo"] = {}
@@ -65,11 +65,11 @@ def test_invalid_configs_fail_at_load(registry):
         parse_config(bad, registry)
     bad = fake_config()
     bad["tasks"]["teleop"]["rank_by"] = "speed"
-    with pytest.raises(ValueError, match="rank_by: unknown metric 'speed'"):
+    with pytest.raises(ValueError, match="rank_by': unknown metric 'speed'"):
         parse_config(bad, registry)
     bad = fake_config()
     bad["tasks"]["teleop"]["env"] = "x"
-    with pytest.raises(ValueError, match=r"tasks.teleop: unknown key\(s\) \['env'\]"):
+    with pytest.raises(ValueError, match=r"key 'tasks.teleop.env': unknown key; did you mean 'env_id'\?"):
         parse_config(bad, registry)
     with pytest.raises(ValueError, match="3 episodes need at least 3 seeds"):
         parse_config(fake_config(seeds=[0, 1], episodes=3), registry)
@@ -77,7 +77,7 @@ def test_invalid_configs_fail_at_load(registry):
         parse_config(fake_config(seeds=[0, 0]), registry)
     with pytest.raises(ValueError, match="quick profile: unknown scenario"):
         parse_config(fake_config(quick={"scenarios": ["windy"]}), registry)
-    with pytest.raises(ValueError, match=r"quick: unknown key\(s\) \['workers'\]"):
+    with pytest.raises(ValueError, match=r"key 'quick.workers': unknown key"):
         parse_config(fake_config(quick={"workers": 2}), registry)
     with pytest.raises(ValueError, match="episode_seconds must be a finite number > 0"):
         parse_config(fake_config(episode_seconds=0), registry)
@@ -86,10 +86,19 @@ def test_invalid_configs_fail_at_load(registry):
     with pytest.raises(ValueError, match="unknown policy .*'ppo'.*valid policies are"):
         parse_config(bad, registry)
     bad["comparisons"]["p_vs_zero"] = {"task": "tracking_sines", "policies": ["zero"]}
-    with pytest.raises(ValueError, match="p_vs_zero: missing key 'scenarios'"):
+    with pytest.raises(ValueError, match="key 'comparisons.p_vs_zero.scenarios': missing"):
         parse_config(bad, registry)
     with pytest.raises(ValueError, match="leaderboard config not found"):
         load_config("/nonexistent/leaderboard.yaml", registry)
+
+
+def test_a_bad_config_file_names_the_file_line_and_key(registry, tmp_path):
+    path = tmp_path / "lb.yaml"
+    path.write_text("tasks:\n  teleop:\n    env_id: OctArm/Teleop-v0\n    rank_by: speed\n"
+                    "scenarios: {nominal: {}}\npolicies: {zero: {}}\nseeds: [0]\n")
+    with pytest.raises(ValueError, match=rf"^{path}:4: key 'tasks.teleop.rank_by': "
+                                         "unknown metric 'speed'"):
+        load_config(path, registry)
 
 
 def test_registry_accepts_extra_entries(registry):

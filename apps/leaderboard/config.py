@@ -39,21 +39,13 @@ from pathlib import Path
 from typing import Any
 
 from octarm_gym.apps.leaderboard.policies import PolicyRegistry
-from octarm_gym.config import check_keys, load_yaml
+from octarm_gym.apps.leaderboard.schema import BootstrapEntry, LeaderboardFile
 from octarm_gym.envs.tasks import BY_ID
-from octarm_gym.evaluation.metrics import METRICS
+from octarm_gym.schema import Lines, read_mapping, validate
 
 DEFAULT_CONFIG = "leaderboard.yaml"  # packaged as octarm_gym.configs (configs/ in the repo)
 
-TOP_KEYS = {"tasks", "scenarios", "policies", "seeds", "episodes", "episode_seconds",
-            "bootstrap", "curve_points", "quick", "comparisons", "trained", "validation_seeds"}
-TASK_KEYS = {"env_id", "kwargs", "rank_by", "scenarios"}
-POLICY_KEYS = {"overrides"}
-BOOTSTRAP_KEYS = {"confidence", "resamples", "seed", "min_episodes"}
-PROFILE_KEYS = {"episodes", "seeds", "episode_seconds", "tasks", "scenarios", "policies"}
-COMPARISON_KEYS = {"title", "task", "policies", "scenarios"}
 RIG_KEY = "rig"  # a scenario with this block runs on the emulated rig
-RIG_KEYS = {"episodes", "hidden", "calibration", "emulator"}
 
 
 @dataclass(frozen=True)
@@ -290,51 +282,28 @@ def _trained(value: Any, where: str, base_dir: Path | None) -> tuple[str, ...]:
 
 def parse_config(data: Mapping[str, Any], registry: PolicyRegistry,
                  source: str = "leaderboard config",
-                 base_dir: Path | None = None) -> LeaderboardConfig:
-    """Validate a config mapping (the parsed YAML) against the policy registry; relative
-    paths of ``trained`` are taken from ``base_dir``."""
+                 base_dir: Path | None = None, lines: Lines | None = None) -> LeaderboardConfig:
+    """Validate a config mapping (the parsed YAML; ``lines``: of its keys in ``source``)
+    against :class:`~octarm_gym.apps.leaderboard.schema.LeaderboardFile` and the policy
+    registry; relative paths of ``trained`` are taken from ``base_dir``."""
     data = _mapping(data, source, allow_none=False)
-    check_keys(data, TOP_KEYS, source)
-    for key in ("tasks", "scenarios", "policies", "seeds"):
-        if key not in data:
-            raise ValueError(f"{source}: missing key {key!r}")
+    file = validate(LeaderboardFile, data, source, lines)
 
     tasks: dict[str, TaskConfig] = {}
     for name, entry in _mapping(data["tasks"], f"{source}: tasks", allow_none=False).items():
         where = f"{source}: tasks.{name}"
-        entry = _mapping(entry, where, allow_none=False)
-        check_keys(entry, TASK_KEYS, where)
-        env_id = entry.get("env_id")
-        if not isinstance(env_id, str) or not env_id:
-            raise ValueError(f"{where}.env_id must be a Gymnasium env id, got {env_id!r}")
-        rank_by = entry.get("rank_by", "return")
-        if rank_by not in METRICS:
-            raise ValueError(f"{where}.rank_by: unknown metric {rank_by!r}; valid metrics "
-                             f"are {list(METRICS)}")
-        task_scenarios = entry.get("scenarios")
-        tasks[str(name)] = TaskConfig(str(name), env_id,
-                                      _mapping(entry.get("kwargs"), f"{where}.kwargs"), rank_by,
-                                      task_scenarios)
-    if not tasks:
-        raise ValueError(f"{source}: 'tasks' is empty")
+        tasks[str(name)] = TaskConfig(str(name), entry["env_id"],
+                                      _mapping(entry.get("kwargs"), f"{where}.kwargs"),
+                                      entry.get("rank_by", "return"), entry.get("scenarios"))
 
     scenarios = {str(n): _mapping(kw, f"{source}: scenarios.{n}")
                  for n, kw in _mapping(data["scenarios"], f"{source}: scenarios",
                                        allow_none=False).items()}
-    if not scenarios:
-        raise ValueError(f"{source}: 'scenarios' is empty")
     for name, kw in scenarios.items():
         if RIG_KEY in kw:
-            where = f"{source}: scenarios.{name}.{RIG_KEY}"
-            kw[RIG_KEY] = _mapping(kw[RIG_KEY], where)
-            check_keys(kw[RIG_KEY], RIG_KEYS, where)
-            if kw[RIG_KEY].get("episodes") is not None:
-                _positive_int(kw[RIG_KEY]["episodes"], f"{where}.episodes")
+            kw[RIG_KEY] = _mapping(kw[RIG_KEY], f"{source}: scenarios.{name}.{RIG_KEY}")
     for name, tc in tasks.items():
         if tc.scenarios is not None:
-            if not isinstance(tc.scenarios, (list, tuple)):
-                raise ValueError(f"{source}: tasks.{name}.scenarios must be a list of "
-                                 f"scenario names, got {tc.scenarios!r}")
             chosen = _names(tc.scenarios, scenarios, "scenario")
             tasks[name] = replace(tc, scenarios=tuple(chosen))
 
@@ -346,10 +315,7 @@ def parse_config(data: Mapping[str, Any], registry: PolicyRegistry,
             raise ValueError(f"{where}: unknown policy {name!r}; valid policies are "
                              f"{registry.names()}")
         entry = _mapping(entry, where)
-        check_keys(entry, POLICY_KEYS, where)
         policies[str(name)] = _mapping(entry.get("overrides"), f"{where}.overrides")
-    if not policies:
-        raise ValueError(f"{source}: 'policies' is empty")
 
     seeds = _seeds(data["seeds"], f"{source}: seeds")
     validation = (_seeds(data["validation_seeds"], f"{source}: validation_seeds")
@@ -359,33 +325,14 @@ def parse_config(data: Mapping[str, Any], registry: PolicyRegistry,
                          f"seeds), both have {sorted(set(validation) & set(seeds))}")
     episodes = _positive_int(data.get("episodes", len(seeds)), f"{source}: episodes")
     seconds = _positive_float(data.get("episode_seconds", 10.0), f"{source}: episode_seconds")
-    boot = _mapping(data.get("bootstrap"), f"{source}: bootstrap")
-    check_keys(boot, BOOTSTRAP_KEYS, f"{source}: bootstrap")
-    bootstrap = BootstrapConfig(
-        confidence=float(boot.get("confidence", 0.95)),
-        resamples=_positive_int(boot.get("resamples", 1000), f"{source}: bootstrap.resamples"),
-        seed=int(boot.get("seed", 0)),
-        min_episodes=_positive_int(boot.get("min_episodes", 5),
-                                   f"{source}: bootstrap.min_episodes"),
-    )
-    if not 0 < bootstrap.confidence < 1:
-        raise ValueError(f"{source}: bootstrap.confidence must be in (0, 1), "
-                         f"got {bootstrap.confidence}")
-    curve_points = _positive_int(data.get("curve_points", 200), f"{source}: curve_points")
-
-    quick = data.get("quick")
-    if quick is not None:
-        quick = _mapping(quick, f"{source}: quick")
-        check_keys(quick, PROFILE_KEYS, f"{source}: quick")
+    boot = file.bootstrap or BootstrapEntry()
+    bootstrap = BootstrapConfig(boot.confidence, boot.resamples, boot.seed, boot.min_episodes)
+    curve_points = file.curve_points
+    quick = None if data.get("quick") is None else dict(data["quick"])
 
     comparisons = []
     for name, entry in _mapping(data.get("comparisons"), f"{source}: comparisons").items():
         where = f"{source}: comparisons.{name}"
-        entry = _mapping(entry, where, allow_none=False)
-        check_keys(entry, COMPARISON_KEYS, where)
-        for key in ("task", "policies", "scenarios"):
-            if key not in entry:
-                raise ValueError(f"{where}: missing key {key!r}")
         task = _names([entry["task"]], tasks, "task")[0]
         comparisons.append(Comparison(
             name=str(name), title=str(entry.get("title", name)), task=task,
@@ -414,8 +361,8 @@ def load_config(path: str | Path | None, registry: PolicyRegistry) -> Leaderboar
         raise ValueError(f"--config {path} is a folder, not a leaderboard config (a YAML file "
                          "such as configs/leaderboard.yaml)")
     try:
-        data = load_yaml(name)
+        data, lines, _ = read_mapping(name)
     except FileNotFoundError as exc:
         raise ValueError(f"leaderboard config not found: {name} ({exc})") from None
     base_dir = Path(path).resolve().parent if path is not None and Path(path).is_file() else None
-    return parse_config(data, registry, source=str(name), base_dir=base_dir)
+    return parse_config(data, registry, source=str(name), base_dir=base_dir, lines=lines)
