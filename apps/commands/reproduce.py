@@ -1,5 +1,5 @@
-"""``octarm reproduce {chapter3, chapter4, chapter5, all} [--out ROOT] [--quick] [--force]
-[--model pcc|appendix_d]``.
+"""``octarm reproduce {chapter3, chapter4, chapter5, all, experiment3} [--out ROOT] [--quick]
+[--force] [--model pcc|appendix_d]``.
 
 Re-runs the thesis's simulation studies (``octarm_gym.apps.reproduce.chapterN.run``) and
 writes their PNG figures and ``summary.json`` (one key per chapter) into a new timestamped
@@ -10,7 +10,8 @@ e.g. ``results/reproduce/latest``: the chapters re-run replace their figures and
 ``DIR/summary.json``, the other chapters' keys are kept. Without ``--force`` no existing
 ``summary.json`` is ever read, merged into or replaced. ``--model appendix_d`` (chapter 3
 only) runs the plant and the controllers' nominal model on the thesis's printed Appendix D
-model instead of the PCC model.
+model instead of the PCC model. ``experiment3`` (not in ``all``) runs the thesis's experiment
+of Section 3.4 on the emulated rig (:mod:`octarm_gym.apps.reproduce.experiment3`).
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from octarm_gym.envs.config import MODELS
 
 NAME = "reproduce"
 HELP = "re-run the thesis simulation studies and write their figures"
-CHOICES = ("chapter3", "chapter4", "chapter5", "all")
+CHOICES = ("chapter3", "chapter4", "chapter5", "all", "experiment3")
 DEFAULT_OUT = "results/reproduce"
 
 log = logging.getLogger(__name__)
@@ -38,7 +39,8 @@ log = logging.getLogger(__name__)
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("chapter", choices=CHOICES,
-                        help="which chapter's studies to re-run ('all': every chapter)")
+                        help="which chapter's studies to re-run ('all': every chapter; "
+                        "'experiment3': the thesis's Section 3.4 experiment on the emulated rig)")
     add_output_arguments(parser, DEFAULT_OUT, f"{DEFAULT_OUT}/latest; the chapters not re-run "
                          "keep their summary.json entries")
     parser.add_argument("--quick", action="store_true",
