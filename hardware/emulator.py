@@ -29,20 +29,20 @@ import logging
 import threading
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import gymnasium as gym
 import numpy as np
+from pydantic import Field, field_validator
 
-from octarm_gym.config import check_keys, load_yaml
+from octarm_gym.config import load_yaml
 from octarm_gym.envs.tasks import BY_FAMILY
 from octarm_gym.hardware.actuation import ActuationChain
 from octarm_gym.hardware.auth import AUTH_REASONS, load_key
 from octarm_gym.hardware.calibration import Calibration, load_calibration
 from octarm_gym.hardware.faults import FaultConfig, FaultInjector
-from octarm_gym.hardware.hidden import HiddenPlant, draw_hidden
+from octarm_gym.hardware.hidden import HiddenBlock, HiddenPlant, HiddenRanges, draw_hidden
 from octarm_gym.hardware.identify_log import identified_calibration
 from octarm_gym.hardware.protocol import (
     NO_COMMAND,
@@ -55,60 +55,77 @@ from octarm_gym.hardware.protocol import (
 )
 from octarm_gym.hardware.transport import Server, open_server
 from octarm_gym.model.dynamics import PlanarPCC
+from octarm_gym.schema import Schema, Shaped, read_mapping, validate
 
 logger = logging.getLogger(__name__)
 DEFAULT_EMULATOR = "hardware/emulator.yaml"
 _INT32 = (-(2 ** 31), 2 ** 31 - 1)
 
 
-@dataclass(frozen=True)
-class EmulatorConfig:
+class EmulatorConfig(Schema):
     """The entries of ``configs/hardware/emulator.yaml`` (documented there)."""
 
     task: str = BY_FAMILY["tracking"].id
+    """whose model (configs/model, configs/tasks) is the plant"""
     calibration: Any = "octarm"
+    """the rig's "true" regulators and encoders (a calibration name, file or object)"""
     plant_scale: dict[str, float] | None = None
-    hidden: dict[str, Any] | None = None
-    hidden_ranges: dict[str, Any] | None = None
-    model: str | None = None
+    """a plant unlike the nominal model, e.g. ``{mass: 1.2, ke: 1.2, kb: 1.2}``"""
+    hidden: Annotated[dict[str, Any] | None, Shaped(HiddenBlock)] = None
+    """the hidden calibration (:mod:`octarm_gym.hardware.hidden`); null: the nominal plant"""
+    hidden_ranges: Annotated[dict[str, Any] | None, Shaped(HiddenRanges)] = None
+    """the ranges a seeded ``hidden`` block draws the entries it leaves out from"""
+    model: Any = None
+    """a model YAML (e.g. of ``octarm identify``) for the task's model"""
     initial: Any = "rest"
+    """``rest``, ``start`` or a list of 6 numbers"""
     trajectory: str | None = "thesis_exp"
     end_stops: bool = True
+    """the plant's q limits are mechanical stops (inelastic)"""
     rearm_resets: bool = True
-    rate_hz: float = 1000.0
-    latency_s: float = 0.001
-    jitter_s: float = 0.0005
-    bridge_watchdog_s: float = 0.1
-    faults: FaultConfig = field(default_factory=FaultConfig)
+    """a re-arm also puts the limp arm back at ``initial``"""
+    rate_hz: Annotated[float, Field(gt=0)] = 1000.0
+    """real-time mode: bridge sample rate (one state per sample)"""
+    latency_s: Annotated[float, Field(ge=0)] = 0.001
+    """command latency (network + bridge), rounded to physics steps"""
+    jitter_s: Annotated[float, Field(ge=0)] = 0.0005
+    """extra latency, uniform in [0, jitter_s]"""
+    bridge_watchdog_s: Annotated[float, Field(gt=0)] = 0.1
+    """the bridge's own watchdog: no valid command for this long -> vent (latched)"""
+    faults: FaultConfig = FaultConfig()
+
+    @field_validator("hidden")
+    @classmethod
+    def _hidden_block(cls, v: dict[str, Any] | None) -> dict[str, Any] | None:
+        draw_hidden(v, None, 3)  # a bad block stops here
+        return v
+
+    @field_validator("hidden_ranges")
+    @classmethod
+    def _ranges(cls, v: dict[str, Any] | None) -> dict[str, Any] | None:
+        draw_hidden({"seed": 0}, v, 3)
+        return v
 
     @classmethod
     def load(cls, source: str | Path | Mapping[str, Any] | None = None,
              **overrides: Any) -> EmulatorConfig:
         """From a YAML path or mapping (default the packaged file), then ``overrides``
-        (``faults`` may be a mapping merged into the file's)."""
-        if source is None:
-            data = load_yaml(DEFAULT_EMULATOR)
-        elif isinstance(source, Mapping):
-            data = {**load_yaml(DEFAULT_EMULATOR), **source}
-        else:
+        (``faults`` may be a mapping merged into the file's); errors name the file's line."""
+        where, lines = "emulator config", None
+        data = load_yaml(DEFAULT_EMULATOR)
+        if isinstance(source, Mapping):
+            data = {**data, **source}
+        elif source is not None:
             path = Path(source)
             if not path.is_file():
                 raise ValueError(f"emulator config {str(path)!r} is not a file")
-            data = {**load_yaml(DEFAULT_EMULATOR), **load_yaml(path)}
-        check_keys(data, {f.name for f in fields(cls)}, "emulator config")
+            own, lines, _ = read_mapping(path)
+            data, where = {**data, **own}, str(path)
         faults = dict(data.get("faults") or {})
         faults.update(overrides.pop("faults", None) or {})
         data.update({k: v for k, v in overrides.items() if v is not None})
-        data["faults"] = FaultConfig.from_dict(faults)
-        cfg = cls(**data)
-        draw_hidden(cfg.hidden, cfg.hidden_ranges, 3)  # a bad block stops here
-        for name in ("rate_hz", "bridge_watchdog_s"):
-            if not float(getattr(cfg, name)) > 0:
-                raise ValueError(f"emulator {name} must be > 0, got {getattr(cfg, name)!r}")
-        for name in ("latency_s", "jitter_s"):
-            if not float(getattr(cfg, name)) >= 0:
-                raise ValueError(f"emulator {name} must be >= 0, got {getattr(cfg, name)!r}")
-        return cfg
+        data["faults"] = faults
+        return validate(cls, data, where, lines)
 
 
 class RigSimulator:

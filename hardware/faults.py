@@ -12,48 +12,43 @@ lockstep run needs no timeouts and stays deterministic.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
+from pydantic import Field
 
-from octarm_gym.config import check_keys
 from octarm_gym.hardware.protocol import Command, State
 from octarm_gym.hardware.transport import Transport
+from octarm_gym.schema import Schema, validate
+
+Probability = Annotated[float, Field(ge=0, le=1)]
 
 
-@dataclass(frozen=True)
-class FaultConfig:
+class FaultConfig(Schema):
     """Probabilities per packet (``loss``, ``corrupt``: each direction; ``reorder``: a state
     held back and sent after the next one), a bridge stall, a stuck encoder channel."""
 
-    loss: float = 0.0
-    corrupt: float = 0.0
-    reorder: float = 0.0
-    stall_at_s: float | None = None
-    stall_s: float = 0.0
-    stuck_channel: int | None = None
+    loss: Probability = 0.0
+    """probability a packet (either direction) is lost"""
+    corrupt: Probability = 0.0
+    """probability a state packet has one bit flipped"""
+    reorder: Probability = 0.0
+    """probability a state is held back and sent after the next"""
+    stall_at_s: Annotated[float, Field(ge=0)] | None = None
+    """bridge stall: no packets in or out from this rig time [s] ..."""
+    stall_s: Annotated[float, Field(ge=0)] = 0.0
+    """... for this long"""
+    stuck_channel: Annotated[int, Field(ge=0, le=8)] | None = None
+    """an encoder channel (0-8) stuck at ..."""
     stuck_value_m: float = 0.3
+    """... this length [m] ..."""
     stuck_at_s: float = 0.0
+    """... from this rig time [s]"""
     seed: int = 0
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any] | None) -> FaultConfig:
-        data = dict(data or {})
-        check_keys(data, {f.name for f in fields(cls)}, "faults")
-        cfg = cls(**data)
-        for name in ("loss", "corrupt", "reorder"):
-            v = getattr(cfg, name)
-            if not (isinstance(v, (int, float)) and 0.0 <= v <= 1.0):
-                raise ValueError(f"faults.{name} must be a probability in [0, 1], got {v!r}")
-        if cfg.stall_at_s is not None and not (cfg.stall_at_s >= 0 and cfg.stall_s >= 0):
-            raise ValueError(f"faults: stall_at_s and stall_s must be >= 0, got "
-                             f"{cfg.stall_at_s!r}, {cfg.stall_s!r}")
-        if cfg.stuck_channel is not None and not (isinstance(cfg.stuck_channel, int)
-                                                  and 0 <= cfg.stuck_channel < 9):
-            raise ValueError(f"faults.stuck_channel must be a channel 0-8, got "
-                             f"{cfg.stuck_channel!r}")
-        return cfg
+        return validate(cls, dict(data or {}), "faults")
 
     @property
     def any(self) -> bool:

@@ -27,12 +27,41 @@ from typing import Any
 
 import numpy as np
 
-from octarm_gym.config import check_keys
 from octarm_gym.model.params import PlanarParams
+from octarm_gym.schema import Schema, validate
 
 FACTORS = ("mass", "ke", "kb")
 ADDED = ("damping_s", "damping_k")
-HIDDEN_KEYS = ("seed",) + FACTORS + ADDED + ("regulator_gain", "time_constant")
+
+
+class HiddenRanges(Schema):
+    """The entries of a hidden plant (``hidden_ranges:``, and ``hidden:`` with its seed): each
+    a number, one number per section (not ``time_constant``) or a pair ``[low, high]``."""
+
+    mass: Any = None
+    """factor on the nominal per-section mass"""
+    ke: Any = None
+    """factor on the nominal extensional stiffness"""
+    kb: Any = None
+    """factor on the nominal bending stiffness"""
+    damping_s: Any = None
+    """viscous damping added to the nominal (zero) [N*s/m]"""
+    damping_k: Any = None
+    """viscous damping added to the nominal (zero) [N*m^2*s]"""
+    regulator_gain: Any = None
+    """factor on the calibration's pressure per volt, per section"""
+    time_constant: Any = None
+    """the pressure lag [s]"""
+
+
+class HiddenBlock(HiddenRanges):
+    """The ``hidden:`` block: the entries, and the ``seed`` their ranges are drawn from."""
+
+    seed: int | None = None
+    """with a seed, entries left out are drawn from ``hidden_ranges``"""
+
+
+HIDDEN_KEYS = ("seed", *HiddenRanges.model_fields)  # the order of the draws
 
 
 @dataclass(frozen=True)
@@ -103,16 +132,11 @@ def draw_hidden(block: Mapping[str, Any] | None, ranges: Mapping[str, Any] | Non
     the order of :data:`HIDDEN_KEYS`, so a seed gives the same plant every time."""
     if block is None:
         return None
-    if not isinstance(block, Mapping):
-        raise ValueError(f"hidden must be null or a mapping, got {block!r}")
-    check_keys(dict(block), HIDDEN_KEYS, "hidden")
-    seed = block.get("seed")
-    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)):
-        raise ValueError(f"hidden.seed must be an integer or null, got {seed!r}")
+    seed = validate(HiddenBlock, block, "hidden").seed
     rng = None if seed is None else np.random.default_rng(seed)
     spec = dict(block)
     if seed is not None:
-        check_keys(dict(ranges or {}), HIDDEN_KEYS[1:], "hidden_ranges")
+        validate(HiddenRanges, dict(ranges or {}), "hidden_ranges")
         spec = {**dict(ranges or {}), **spec}
     drawn: dict[str, np.ndarray] = {}
     for key in HIDDEN_KEYS[1:]:
@@ -127,4 +151,5 @@ def draw_hidden(block: Mapping[str, Any] | None, ranges: Mapping[str, Any] | Non
                        None if tc is None else float(tc[0]))
 
 
-__all__ = ["HIDDEN_KEYS", "HiddenPlant", "scale_regulator_gains", "draw_hidden"]
+__all__ = ["HIDDEN_KEYS", "HiddenRanges", "HiddenBlock", "HiddenPlant", "scale_regulator_gains",
+           "draw_hidden"]

@@ -19,16 +19,34 @@ import difflib
 import types
 import typing
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeVar
 
 import yaml
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import BaseModel, ConfigDict, GetCoreSchemaHandler, ValidationError
+from pydantic_core import core_schema
 
-__all__ = ["Schema", "Lines", "read_yaml", "read_mapping", "validate", "error_line", "load"]
+__all__ = ["Schema", "Shaped", "Lines", "read_yaml", "read_mapping", "validate", "error_line", "load"]
 
 M = TypeVar("M", bound=BaseModel)
 Lines = dict[tuple[str, ...], int]  # key path (as strings) -> 1-based line of the key
+
+
+@dataclass(frozen=True)
+class Shaped:
+    """``Annotated`` marker of a plain-data field (a mapping kept as the user wrote it) whose
+    shape is the schema ``model``: validated against it, and named in the errors' hints."""
+
+    model: type[BaseModel]
+
+    def __get_pydantic_core_schema__(self, source: Any, handler: GetCoreSchemaHandler) -> Any:
+        def check(value: Any) -> Any:
+            if value is not None:
+                self.model.model_validate(value)
+            return value
+
+        return core_schema.no_info_after_validator_function(check, handler(source))
 
 
 class Schema(BaseModel):
@@ -94,7 +112,8 @@ def _keys_at(model: type[BaseModel], path: tuple[str, ...]) -> list[str]:
             field = next((f for n, f in t.model_fields.items() if (f.alias or n) == part), None)
             if field is None:
                 return []
-            t = field.annotation
+            shaped = [m.model for m in field.metadata if isinstance(m, Shaped)]
+            t = shaped[0] if shaped else field.annotation
         elif typing.get_origin(t) in (dict, Mapping):
             t = typing.get_args(t)[1]
         elif typing.get_origin(t) is list:
@@ -152,12 +171,11 @@ def error_line(exc: ValidationError, model: type[BaseModel], data: Any, source: 
     err = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
     path = _data_path(data, tuple(err["loc"]))
     full = (*prefix, *path)
-    line = None
-    if lines:
-        for n in range(len(full), -1, -1):  # the key, else the nearest enclosing key
-            if full[:n] in lines:
-                line = lines[full[:n]]
-                break
+    line = lines.get(()) if lines and not full else None
+    for n in range(len(full), 0, -1):  # the key, else the nearest enclosing key in the file
+        if lines and full[:n] in lines:
+            line = lines[full[:n]]
+            break
     where = source if line is None else f"{source}:{line}"
     text = _message(err, model, path)
     return f"{where}: key {'.'.join(full)!r}: {text}" if full else f"{where}: {text}"

@@ -169,3 +169,18 @@ def test_a_real_time_run_ends_vented_whatever_the_load():
         assert emu.rig.mode == Mode.VENT
         np.testing.assert_array_equal(emu.rig.outputs, V.v_vent)
     assert emu.rig.clamped_commands == 0
+
+
+def test_an_emulator_config_file_error_names_the_file_line_and_key(tmp_path):
+    from octarm_gym.hardware.emulator import EmulatorConfig
+
+    path = tmp_path / "emu.yaml"
+    path.write_text("latency_s: 0.002\nhidden:\n  seed: 2\n  mas: 1.1\nfaults:\n  loss: 1.5\n")
+    with pytest.raises(ValueError, match=rf"^{path}:4: key 'hidden.mas': unknown key; did you "
+                                         "mean 'mass'\\?$"):
+        EmulatorConfig.load(path)
+    path.write_text("latency_s: 0.002\nfaults:\n  loss: 1.5\n")
+    with pytest.raises(ValueError, match=rf"^{path}:3: key 'faults.loss': Input should be less "
+                                         "than or equal to 1, got 1.5$"):
+        EmulatorConfig.load(path)
+    assert EmulatorConfig.load(path, faults={"loss": 0.5}).faults.loss == 0.5  # overrides win
