@@ -82,3 +82,27 @@ def test_wrong_values_name_line_and_key(tmp_path):
 def test_data_without_a_file_still_names_the_key():
     with pytest.raises(ValueError, match=r"^space: key 'blocks.a': Input should be a valid"):
         validate(Top, {"name": "x", "blocks": {"a": 3}}, "space")
+
+
+def test_a_key_the_file_does_not_have_gets_no_line(tmp_path):
+    (tmp_path / "c.yaml").write_text("# a comment\nepisodes: 2\n")
+    data, lines = read_yaml(tmp_path / "c.yaml")
+    with pytest.raises(ValueError, match=r"c.yaml: key 'name': missing \(a required key\)$"):
+        validate(Top, data, str(tmp_path / "c.yaml"), lines)  # not line 1, nor line 2
+    data["episodes"] = "x"  # a value from elsewhere (an override) at a key the file has
+    with pytest.raises(ValueError, match=r"c.yaml:2: key 'episodes'"):
+        validate(Top, {**data, "name": "a"}, str(tmp_path / "c.yaml"), lines)
+
+
+def test_shaped_keeps_the_data_and_names_the_keys_of_its_schema():
+    from typing import Annotated, Any
+
+    from octarm_gym.schema import Shaped
+
+    class Outer(Schema):
+        inner: Annotated[dict[str, Any] | None, Shaped(Inner)] = None
+
+    assert Outer.model_validate({"inner": {"gain": 2}}).inner == {"gain": 2}  # as written
+    with pytest.raises(ValueError, match=r"^o: key 'inner.gian': unknown key; did you mean "
+                                         r"'gain'\?$"):
+        validate(Outer, {"inner": {"gian": 2}}, "o")
