@@ -102,3 +102,52 @@ def test_deploy_end_to_end_on_the_lockstep_emulator_then_replay(tmp_path, capsys
                  str(tmp_path / "again.png")]) == 0
     out = capsys.readouterr().out
     assert '"complete": true' in out and (tmp_path / "again.png").is_file()
+
+
+SELF_MOTION = "OctArm/SelfMotion-v0"
+
+
+@pytest.mark.parametrize("task_set,needle", [
+    ([], "--task-set KEY=VALUE"),  # the task's default level is kinematic: say how to pass one
+    (["level=bogus"], "--task-set level=bogus: level must be one of"),
+    (["level"], "--task-set 'level': expected KEY=VALUE"),
+    (["levl=dynamic"], "unknown keyword argument(s) ['levl']"),
+    (["control_hz=100"], "use --rate"),
+])
+def test_deploy_task_keywords_errors_are_one_line(task_set, needle, capsys, tmp_path):
+    out = tmp_path / "out"
+    argv = ["deploy", "--policy", "zero", "--task", SELF_MOTION, "--target",
+            "udp://127.0.0.1:9", "--out", str(out)]
+    for item in task_set:
+        argv += ["--task-set", item]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("octarm: error:") and needle in err[0], err
+    assert not out.exists()
+
+
+def test_deploy_passes_task_keywords_to_the_rig_task(tmp_path, capsys):
+    with Emulator(EmulatorConfig.load(), lockstep_hz=500) as emu:
+        argv = ["deploy", "--policy", "resolved_rate_self_motion", "--task", SELF_MOTION,
+                "--task-set", "level=dynamic", "--target", emu.uri, "--duration", "0.2",
+                "--rate", "500", "--lockstep", "--preflight", "0.1", "--out", str(tmp_path),
+                "--no-progress"]
+        assert main(argv) == 0, capsys.readouterr().err
+    summary = json.loads((tmp_path / "latest" / "summary.json").read_text())
+    assert summary["steps"] == 100 and not summary["terminated"]
+    assert "rms_tip_drift" in summary["metrics"]
+    header = read_log(tmp_path / "latest" / "run.jsonl")["header"]
+    assert header["task_kwargs"] == {"level": "dynamic"}
+
+
+def test_deploy_with_another_rig_key_says_so_in_one_line(tmp_path, capsys, monkeypatch):
+    out = tmp_path / "out"
+    with Emulator(EmulatorConfig.load(), lockstep_hz=500) as emu:  # holds the tests' key
+        monkeypatch.setenv("OCTARM_RIG_KEY", "00" * 32)
+        argv = ["deploy", "--policy", "zero", "--task", TASK, "--target", emu.uri,
+                "--lockstep", "--rate", "500", "--out", str(out), "--no-progress"]
+        assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("octarm: error: no authenticated answer from udp://"), err
+    assert "rig key" in err[-1] and "$OCTARM_RIG_KEY" in err[-1] and "auth" in err[-1]
+    assert not out.exists()

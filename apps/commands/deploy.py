@@ -1,5 +1,5 @@
 """``octarm deploy --policy NAME_OR_RUN_OR_ONNX --task ID --target URI [--duration S]
-[--dry-run] [--rate HZ]``: run a policy on the OctArm rig (or the emulator), safely.
+[--dry-run] [--rate HZ] [--task-set KEY=VALUE]``: run a policy on the OctArm rig (or the emulator), safely.
 
 Pre-flight (link, bridge, state inside the calibration and the limits, a dry run of the
 policy with its outputs suppressed), ramp-in, run, vent; then the task's tracking metrics
@@ -55,6 +55,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="a baseline config override, e.g. boundary_layer_factor=3 "
                              "(repeatable; values in YAML syntax)")
+    parser.add_argument("--task-set", action="append", default=[], metavar="KEY=VALUE",
+                        help="a task keyword, e.g. level=dynamic for OctArm/SelfMotion-v0 "
+                             "(repeatable; values in YAML syntax)")
     parser.add_argument("--preflight", type=float, metavar="S",
                         help="seconds of the pre-flight dry run (default: the calibration's)")
     parser.add_argument("--arm", action="store_true",
@@ -69,19 +72,46 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def _overrides(items: list[str]) -> dict[str, Any]:
+# task keywords deploy sets from its own options
+_OWN_TASK_KEYS = {"control_hz": "--rate", "episode_seconds": "--duration",
+                  "trajectory": "--trajectory", "params": "--model", "model": "--model"}
+
+
+def _overrides(items: list[str], option: str = "--set") -> dict[str, Any]:
     import yaml
 
     out: dict[str, Any] = {}
     for item in items:
         key, sep, value = item.partition("=")
         if not sep or not key.strip():
-            raise UsageError(f"--set {item!r}: expected KEY=VALUE")
+            raise UsageError(f"{option} {item!r}: expected KEY=VALUE")
         try:
             out[key.strip()] = yaml.safe_load(value)
         except yaml.YAMLError:
-            raise UsageError(f"--set {item!r}: {value!r} is not a YAML value") from None
+            raise UsageError(f"{option} {item!r}: {value!r} is not a YAML value") from None
     return out
+
+
+def _task_kwargs(items: list[str]) -> dict[str, Any]:
+    """``--task-set`` as task keywords; the ones deploy has its own option for are refused."""
+    kwargs = _overrides(items, "--task-set")
+    for key, option in _OWN_TASK_KEYS.items():
+        if key in kwargs:
+            raise UsageError(f"--task-set {key}=...: use {option}")
+    return kwargs
+
+
+def _make_env(task: str, task_kwargs: dict[str, Any], **kwargs: Any) -> Any:
+    """The rig env of ``task``; a task keyword it refuses is the user's (one line)."""
+    from octarm_gym.hardware.env import OctArmEnv
+
+    try:
+        return OctArmEnv(task=task, **task_kwargs, **kwargs)
+    except (ValueError, TypeError) as exc:
+        given = " ".join(f"{k}={v}" for k, v in task_kwargs.items())
+        where = f" with --task-set {given}" if given else ""
+        hint = "" if given else "; task keywords go in --task-set KEY=VALUE"
+        raise UsageError(f"--task {task}{where}: {exc}{hint}") from None
 
 
 def _positive(option: str, value: float | None) -> None:
@@ -116,6 +146,19 @@ def _check_types(name: str, overrides: dict[str, Any]) -> None:
                                               and not isinstance(value, bool)):
             raise UsageError(f"--set {key}={value!r}: {name} expects a number "
                              f"(default {default!r})")
+
+
+def _check_answer(transport: Any, auth: Any, timeout: float) -> None:
+    """An authenticated link agrees its session within ``timeout`` s, else one line that
+    names where the rig key comes from (a bridge that is down looks the same)."""
+    handshake = getattr(transport, "handshake", None)  # quanser:// has no session
+    if handshake is None or handshake(timeout):
+        return
+    where = " or ".join(x for x in (f"${auth.key_env}" if auth.key_env else "",
+                                    auth.key_file or "") if x)
+    raise UsageError(f"no authenticated answer from {transport.uri} within {timeout:g} s: the "
+                     f"bridge is not running or holds another rig key (this host's key: "
+                     f"{where}, the calibration's auth block)")
 
 
 def _policy_rate(entry: Any, spec: str) -> int | None:
@@ -154,7 +197,7 @@ def run(args: argparse.Namespace) -> int:
     from octarm_gym.files import write_json
     from octarm_gym.hardware.auth import load_key
     from octarm_gym.hardware.calibration import load_calibration
-    from octarm_gym.hardware.env import OctArmEnv, PreflightError
+    from octarm_gym.hardware.env import PreflightError
     from octarm_gym.hardware.identify_log import identified_calibration
     from octarm_gym.hardware.replay import plot_log
     from octarm_gym.hardware.runner import run_policy
@@ -176,6 +219,7 @@ def run(args: argparse.Namespace) -> int:
         if scheme != "quanser":  # the link is authenticated: the rig key must be there
             load_key(cal.auth)
         overrides = _overrides(args.set)
+        task_kwargs = _task_kwargs(args.task_set)
         registry = default_registry()
         entry = policy_entry(args.policy, registry)
         if overrides and entry.kind == "trained":
@@ -191,14 +235,19 @@ def run(args: argparse.Namespace) -> int:
             kwargs["trajectory"] = args.trajectory
         if model is not None:
             kwargs["params"] = model
-        env = OctArmEnv(task=args.task, transport=args.target, calibration=cal,
-                        control_hz=rate, episode_seconds=args.duration,
+        env = _make_env(args.task, task_kwargs, transport=args.target,
+                        calibration=cal, control_hz=rate, episode_seconds=args.duration,
                         clock="virtual" if args.lockstep else "real", arm=args.arm,
                         log_header={"policy": args.policy, "policy_kind": entry.kind,
-                                    "overrides": overrides, "dry_run": args.dry_run},
+                                    "overrides": overrides, "task_kwargs": task_kwargs,
+                                    "dry_run": args.dry_run},
                         **kwargs)
         policy = _make_policy(entry, env, overrides)
-        env.connect()  # a refused connection is the user's target, before any folder exists
+        try:  # a refused connection or a wrong key is the user's, before any folder exists
+            _check_answer(env.connect(), cal.auth, cal.run.connect_timeout_s)
+        except BaseException:
+            env.close()
+            raise
         out_dir = Path(reserve_run_dir(args.out))
         env.log_to(out_dir / "run.jsonl")
     log.info("deploying %s on %s (%s) at %d Hz, run folder %s", args.policy, args.target,
