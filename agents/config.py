@@ -45,7 +45,7 @@ from collections.abc import Callable as CallableABC
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import yaml
 from pydantic import Field, NonNegativeInt, PositiveFloat, PositiveInt, field_validator
@@ -53,7 +53,7 @@ from pydantic import Field, NonNegativeInt, PositiveFloat, PositiveInt, field_va
 from octarm_gym.agents.residual import RESIDUAL_WRAPPER, ResidualSpec
 from octarm_gym.config import check_keys, config_path
 from octarm_gym.envs.tasks import BY_ID, TASK_SPECS
-from octarm_gym.schema import Lines, Schema, read_yaml, validate
+from octarm_gym.schema import Lines, Schema, one_of, read_yaml, validate
 
 __all__ = [
     "ALGOS", "OFF_POLICY", "RUN_DEFAULTS", "RunSection", "ResidualKwargs", "AgentConfig",
@@ -100,7 +100,7 @@ RUN_SECTION = "octarm"
 class RunSection(Schema):
     """The ``octarm`` block: what ``octarm train`` needs besides rl-zoo3's hyperparameters."""
 
-    algo: str
+    algo: Annotated[str, one_of(ALGOS, "algorithm")]
     """one of :data:`ALGOS`"""
     seed: NonNegativeInt = 0
     """vec env and model seed (octarm train --seed overrides)"""
@@ -128,13 +128,6 @@ class RunSection(Schema):
     tensorboard: bool = True
     """TensorBoard logs under <run>/tb (needs the tensorboard package)"""
     description: str = ""
-
-    @field_validator("algo")
-    @classmethod
-    def _known_algo(cls, v: str) -> str:
-        if v not in ALGOS:
-            raise ValueError(f"unknown algorithm {v!r}; valid ones are {list(ALGOS)}")
-        return v
 
 
 # the octarm block: key -> default (None: no default / optional)

@@ -18,16 +18,17 @@ from __future__ import annotations
 import difflib
 import types
 import typing
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeVar
 
 import yaml
-from pydantic import BaseModel, ConfigDict, GetCoreSchemaHandler, ValidationError
+from pydantic import AfterValidator, BaseModel, ConfigDict, GetCoreSchemaHandler, ValidationError
 from pydantic_core import core_schema
 
-__all__ = ["Schema", "Shaped", "Lines", "read_yaml", "read_mapping", "validate", "error_line", "load"]
+__all__ = ["Schema", "Shaped", "one_of", "Lines", "read_yaml", "read_mapping", "validate",
+           "error_line", "load"]
 
 M = TypeVar("M", bound=BaseModel)
 Lines = dict[tuple[str, ...], int]  # key path (as strings) -> 1-based line of the key
@@ -47,6 +48,18 @@ class Shaped:
             return value
 
         return core_schema.no_info_after_validator_function(check, handler(source))
+
+
+def one_of(allowed: Collection[str], what: str) -> AfterValidator:
+    """A field check: the value is one of ``allowed`` (``unknown <what> 'x'; valid ones are
+    [...]``), e.g. ``algo: Annotated[str, one_of(ALGOS, "algorithm")]``."""
+
+    def check(value: str) -> str:
+        if value not in allowed:
+            raise ValueError(f"unknown {what} {value!r}; valid ones are {list(allowed)}")
+        return value
+
+    return AfterValidator(check)
 
 
 class Schema(BaseModel):

@@ -7,12 +7,12 @@ paths) and the seed lists are checked by :func:`octarm_gym.apps.leaderboard.conf
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
 
-from pydantic import ConfigDict, Field, PositiveInt, field_validator
+from pydantic import ConfigDict, Field, PositiveInt
 
 from octarm_gym.evaluation.metrics import METRICS
-from octarm_gym.schema import Schema
+from octarm_gym.schema import Schema, one_of
 
 __all__ = ["TaskEntry", "RigBlock", "ScenarioEntry", "PolicyEntry", "BootstrapEntry", "Profile",
            "ComparisonEntry", "LeaderboardFile"]
@@ -25,17 +25,10 @@ class TaskEntry(Schema):
     """a Gymnasium env id"""
     kwargs: dict[str, Any] | None = None
     """the env's constructor kwargs"""
-    rank_by: str = "return"
+    rank_by: Annotated[str, one_of(METRICS, "metric")] = "return"
     """the metric the ranking of this task sorts by"""
     scenarios: list[str] | None = None
     """the scenarios that apply (null: all)"""
-
-    @field_validator("rank_by")
-    @classmethod
-    def _a_metric(cls, v: str) -> str:
-        if v not in METRICS:
-            raise ValueError(f"unknown metric {v!r}; valid metrics are {list(METRICS)}")
-        return v
 
 
 class RigBlock(Schema):
