@@ -111,6 +111,8 @@ class ResolvedRateReach(BaselinePolicy):
         kp_pneumatic, kv_pneumatic: the gains used when ``env.unwrapped.actuation`` is
             ``"pneumatic"``: the 50 ms pressure lag turns 1000/65 into a limit cycle of a few
             cm and 2500/100 into a divergence.
+        actuator_aware, lead_bound: compensate the nominal pressure lag
+            (:class:`~octarm_gym.baselines.base.BaselinePolicy`).
     """
 
     name = "resolved_rate_reach"
@@ -121,8 +123,9 @@ class ResolvedRateReach(BaselinePolicy):
                  max_accel: float = 2.0, tip_feedback: str = "measured",
                  influence: float = 0.08, avoid_speed: float = 0.3, k_avoid: float = 2.0,
                  k_rest: float = 0.5, limit_margin: float = 0.1, kp: Any = 1000.0,
-                 kv: Any = 65.0, kp_pneumatic: Any = 400.0, kv_pneumatic: Any = 40.0) -> None:
-        super().__init__(env)
+                 kv: Any = 65.0, kp_pneumatic: Any = 400.0, kv_pneumatic: Any = 40.0,
+                 actuator_aware: bool = False, lead_bound: float = 2.0) -> None:
+        super().__init__(env, actuator_aware=actuator_aware, lead_bound=lead_bound)
         n = self.model_dof(" (computed torque)")
         u = getattr(env, "unwrapped", env)
         # planar (PlanarPCC, tip (X, Z)) or spatial (SpatialPCC: model.tip, tip_jacobian)

@@ -366,6 +366,8 @@ class TeleopFeedbackLinearization(BaselinePolicy):
             elastic forces' change over the hold leaves a ~4 % error in the decay rate.
         F2: interaction force at the slave tip (``(2,)`` N, or a callable ``obs -> (2,)``);
             None = zero.
+        actuator_aware, lead_bound: compensate the nominal pressure lag
+            (:class:`~octarm_gym.baselines.base.BaselinePolicy`).
 
     After each :meth:`predict`, :attr:`last` holds the :class:`SlaveControl` of every row
     (``e2``, ``e_dot_N``, ``phi_N``, the sub-task terms: diagnostics for plots and tests).
@@ -381,9 +383,12 @@ class TeleopFeedbackLinearization(BaselinePolicy):
                  null_space: bool | None = None, null_space_sign: str | None = None,
                  limit_gain: float | None = None, limit_margin: float | None = None,
                  zoh_midpoint: bool | None = None,
-                 F2: np.ndarray | Callable[[np.ndarray], np.ndarray] | None = None) -> None:
-        super().__init__(env)
+                 F2: np.ndarray | Callable[[np.ndarray], np.ndarray] | None = None,
+                 actuator_aware: bool | None = None, lead_bound: float | None = None) -> None:
         yaml = policy_defaults()
+        super().__init__(
+            env, actuator_aware=yaml["actuator_aware"] if actuator_aware is None else actuator_aware,
+            lead_bound=yaml["lead_bound"] if lead_bound is None else lead_bound)
         null_space, null_space_sign, limit_gain, limit_margin, zoh_midpoint = (
             yaml[name] if value is None else value
             for name, value in (("null_space", null_space), ("null_space_sign", null_space_sign),

@@ -120,6 +120,24 @@ def test_on_the_rig_the_lag_is_the_calibrations_not_the_hidden_plants():
         env.close()
 
 
+@pytest.mark.parametrize("name,env_id", [
+    ("computed_torque_pd", "OctArm/ConfigTracking-v0"), ("sliding_mode", "OctArm/ConfigTracking-v0"),
+    ("computed_torque_pd", "OctArm/SpatialTracking-v0"),
+    ("teleop_feedback_linearization", "OctArm/Teleop-v0"), ("resolved_rate_reach", "OctArm/Reach-v0")])
+def test_every_force_commanding_baseline_takes_the_option(name, env_id):
+    env = gym.make(env_id, actuation="pneumatic")
+    try:
+        assert make_baseline(name, env).lag_compensator is None        # off by default
+        pol = make_baseline(name, env, actuator_aware=True)
+        assert pol.lag_compensator is not None
+        obs, _ = env.reset(seed=0)
+        plain = make_baseline(name, env)
+        # the first decision starts the lead at steady state: the plain command
+        assert np.array_equal(pol.predict(obs)[0], plain.predict(obs)[0])
+    finally:
+        env.close()
+
+
 # ---------------------------------------------------------------------------- the variants
 @pytest.mark.parametrize("name,parent", LAG_COMP.items())
 def test_a_lag_comp_variant_is_its_parent_with_the_option_on(name, parent):

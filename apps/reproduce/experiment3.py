@@ -219,10 +219,10 @@ def verdicts(pd: dict[str, Any], smc: dict[str, Any], significant: float,
 # ---------------------------------------------------------------------------- figures
 def _figures(out_dir: Path, label: str, text: str, series: dict[str, Any]) -> list[str]:
     nums = FIGURES.get(label, (None, None))
-    tag = f"fig3_{(nums[0] or 'x').split('.')[-1]}_{label}"
+    tag = f"fig3_{nums[0].split('.')[-1]}_{label}" if nums[0] else f"fig3_rig_{label}"
     t = series["t"]
-    stop = (f"; STOPPED at t = {t[-1]:.3f} s ({series['reason']})" if series["failed"] else "")
-    head = f"{text} on the emulated rig, trajectory (3.25), 1 kHz{stop}"
+    stop = (f"\nSTOPPED at t = {t[-1]:.3f} s ({series['reason']})" if series["failed"] else "")
+    head = f"{text} on the emulated rig, trajectory (3.25), 1 kHz"
     names = []
     # per-section length and curvature tracking
     fig, axes = new_figure(3, 2, figsize=(11.0, 7.5))
@@ -236,13 +236,13 @@ def _figures(out_dir: Path, label: str, text: str, series: dict[str, Any]) -> li
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
     axes[0, 0].legend(fontsize=8)
-    fig.suptitle(f"{head}: length and curvature tracking", fontsize=10)
+    fig.suptitle(f"{head}: length and curvature tracking{stop}", fontsize=10)
     names.append(f"{tag}_tracking_rig.png")
     save_figure(fig, out_dir / names[-1])
     fig_no = f"Fig. {nums[0]} re-run: " if nums[0] else ""
     names.append(f"{tag}_errors_rig.png")
     plot_dof_grid(out_dir / names[-1], t, {"e = q_d - q": series["e"]},
-                  f"{fig_no}{head}: tracking errors", "e", units=PLANAR_ERROR_UNITS,
+                  f"{fig_no}{head}: tracking errors{stop}", "e", units=PLANAR_ERROR_UNITS,
                   labels=PLANAR_DOF_LABELS)
     fig, axes = new_figure(3, 1, figsize=(10.0, 7.5))
     for i, sec in enumerate(SECTIONS):
@@ -255,7 +255,7 @@ def _figures(out_dir: Path, label: str, text: str, series: dict[str, Any]) -> li
     axes[-1, 0].set_xlabel("t [s]")
     axes[0, 0].legend(fontsize=8, ncol=4)
     fig_no = f"Figs. {nums[1]} re-run: " if nums[1] else ""
-    fig.suptitle(f"{fig_no}{head}: control voltages", fontsize=10)
+    fig.suptitle(f"{fig_no}{head}: control voltages{stop}", fontsize=10)
     names.append(f"{tag}_voltages_rig.png")
     save_figure(fig, out_dir / names[-1])
     return names

@@ -14,3 +14,7 @@ kp: 1000.0                 # 1/s^2  computed-torque gains (ideal torques): 400/4
 kv: 65.0                   # 1/s    softer in bending than the model (M Kp below the stiffness error)
 kp_pneumatic: 400.0        # 1/s^2  the gains with actuation="pneumatic" (env.unwrapped.actuation):
 kv_pneumatic: 40.0         # 1/s    the 50 ms pressure lag turns 1000/65 into a ~3 cm limit cycle
+# true: compensate the nominal pressure lag with the bounded lead of baselines/actuator.py
+# (see computed_torque_pd.yaml); no-op, bit for bit, on ideal forces.
+actuator_aware: false
+lead_bound: 2.0

@@ -21,3 +21,7 @@ limit_margin: 0.15       # fraction of each variable's range
 # state, so that e2 follows (5.17) to ~1e-4 (false: the textbook M2(q) u2 + N2(q, qd)).
 zoh_midpoint: true
 F2: null                 # interaction force at the slave tip [N] (null = zero)
+# true: compensate the nominal pressure lag with the bounded lead of baselines/actuator.py
+# (see computed_torque_pd.yaml); no-op, bit for bit, on ideal forces.
+actuator_aware: false
+lead_bound: 2.0
