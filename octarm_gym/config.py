@@ -40,14 +40,6 @@ def check_keys(data: dict[str, Any], allowed: Collection[str], where: str) -> No
         )
 
 
-def check_exact_keys(data: dict[str, Any], keys: set[str] | list[str], where: str) -> None:
-    """Raise a ValueError naming unknown keys (and the allowed ones) or missing keys."""
-    check_keys(data, keys, where)
-    missing = sorted(set(keys) - set(data))
-    if missing:
-        raise ValueError(f"{where}: missing key(s) {missing}")
-
-
 def check_positive(name: str, value: Any) -> float:
     """``value`` as a finite float > 0, else a ValueError naming ``name``."""
     try:
