@@ -20,7 +20,7 @@ __all__ = ["env_interface", "interface_mismatch", "check_interface"]
 
 def env_interface(env: TaskEnv) -> dict[str, Any]:
     """``{task, level, obs_dim, action_dim, obs_layout, control_dt}`` of an env (or wrapper)."""
-    u = getattr(env, "unwrapped", env)
+    u: Any = getattr(env, "unwrapped", env)
     obs_space = getattr(env, "single_observation_space", None) or env.observation_space
     act_space = getattr(env, "single_action_space", None) or env.action_space
     slices = dict(getattr(u, "obs_slices", {}) or {})

@@ -73,4 +73,6 @@ class ResidualController:
                                 self.low, self.high)
 
     def reset(self) -> None:
-        self.baseline.reset()
+        reset = getattr(self.baseline, "reset", None)
+        if reset is not None:
+            reset()

@@ -90,6 +90,7 @@ class LagCompensator:
         if rows.shape[0] != self._g.shape[0]:
             self._g = self._f = None
             return
+        assert self._f is not None
         self._g[rows] = np.nan  # re-initialised at the next call
         self._f[rows] = np.nan
 
@@ -98,6 +99,7 @@ class LagCompensator:
         tau = np.asarray(tau, dtype=float)
         if self._g is None or self._g.shape != tau.shape:
             self._g, self._f = tau.copy(), tau.copy()  # start at steady state
+        assert self._f is not None
         fresh = np.isnan(self._g)
         if fresh.any():
             self._g[fresh] = tau[fresh]

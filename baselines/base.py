@@ -86,7 +86,7 @@ class BaselinePolicy:
 
     def __init__(self, env: TaskEnv, actuator_aware: bool = False,
                  lead_bound: float = 2.0) -> None:
-        u = getattr(env, "unwrapped", env)
+        u: Any = getattr(env, "unwrapped", env)
         self.task: str | None = getattr(u, "task", None)
         if self.task not in self.tasks:
             raise ValueError(f"{self.name} applies to the tasks {list(self.tasks)}, "

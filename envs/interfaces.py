@@ -71,6 +71,12 @@ class TaskEnv(Protocol):
         """The env itself, with the :class:`TaskAttributes` (typed ``Any``: Gymnasium types
         ``Env.unwrapped`` as a plain ``Env``)."""
 
+    @property
+    def observation_space(self) -> Any: ...
+
+    @property
+    def action_space(self) -> Any: ...
+
     def reset(self, *, seed: int | None = None,
               options: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]: ...
 
