@@ -77,9 +77,18 @@ watchdog:
 # at 500 Hz. Not the encoder quantization nor the latency: with 1 um counts or no latency it
 # still trips; with the slew limit lifted it runs (hardware/README.md, "Delay margin"). c = 3
 # asks for changes the slew limit passes; the pure sgn law (boundary_layer null) never does.
+# The dynamic self-motion's computed torque: kp 2500 / kv 100 (critically damped at 50 rad/s,
+# for ideal forces) is far faster than the regulators' 50 ms pressure lag and slew limit
+# allow, and s2 oscillates past its hard limit within 1 s; 200 / 28 (critically damped at
+# 14 rad/s, below the lag's corner) holds the tip and reaches the goal shape, never slew-
+# limited. random: i.i.d. draws of the whole action box each period drive the arm to its
+# hard limits within 0.3 s (a tenth of the box within 3 s); 2 % of the box keeps it inside
+# the soft box, an excitation the supervisor never has to shape.
 policy_defaults:
   sliding_mode: {boundary_layer: auto, boundary_layer_factor: 3.0}
   sliding_mode_boundary_layer: {boundary_layer_factor: 3.0}
+  resolved_rate_self_motion: {kp: 200.0, kv: 28.0}
+  random: {amplitude: 0.02}
   sliding_mode_boundary_layer_lag_comp: {boundary_layer_factor: 3.0}
 
 # Start-up and shut-down
