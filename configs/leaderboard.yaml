@@ -103,7 +103,8 @@ policies:
 # its training env: shipped reference agents (agents/zoo/<name>, trained from
 # configs/agents/<name>.yml; README "Learned agents") or run directories / .onnx files
 # relative to this file. `octarm leaderboard --no-trained` leaves them out.
-trained: [ppo_residual_tracking, ppo_tracking, ppo_residual_self_motion_dynamic, ppo_residual_teleop]
+trained: [ppo_residual_tracking, ppo_tracking, ppo_residual_self_motion_dynamic, ppo_residual_teleop,
+          ppo_residual_tracking_rig, ppo_self_motion_dynamic_rig]
 
 quick:
   seeds: [0]

@@ -24,7 +24,8 @@ TRACKING = "OctArm/ConfigTracking-v0"
 RIG_AGENTS = {
     "ppo_residual_tracking_rig": (TRACKING, ["--trajectory", "sines"],
                                   {"initial": "start", "trajectory": "sines"}),
-    "ppo_self_motion_dynamic_rig": ("OctArm/SelfMotion-v0", [], {"initial": "rest"}),
+    "ppo_self_motion_dynamic_rig": ("OctArm/SelfMotion-v0", ["--task-set", "level=dynamic"],
+                                    {"initial": "rest"}),
 }
 
 
@@ -118,5 +119,7 @@ def test_a_shipped_rig_agent_deploys_twice_on_one_emulator_without_a_hard_limit(
     assert len(runs) == 2
     for run_dir in runs:
         summary = json.loads((run_dir / "summary.json").read_text())
-        assert summary["preflight"]["passed"], summary["preflight"]
-        assert summary["counts"].get("trip_hard_limit", 0) == 0, summary
+        # the pre-flight passed (a refused one exits 2 before the run) and ran in full
+        assert summary["preflight_steps"] == 30 and summary["steps"] == 300, summary
+        assert summary["safety"].get("trip_hard_limit", 0) == 0, summary
+        assert not summary["terminated"], summary["reason"]
