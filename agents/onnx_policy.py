@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from octarm_gym.agents.agent_policy import AgentPolicy
 from octarm_gym.agents.interface import check_interface
-from octarm_gym.agents.policy import AgentPolicy
 from octarm_gym.agents.residual import ResidualController, ResidualSpec
 from octarm_gym.envs.interfaces import TaskEnv
 

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from octarm_gym.agents.agent_policy import AgentPolicy
 from octarm_gym.agents.interface import check_interface
 from octarm_gym.agents.residual import ResidualController, ResidualSpec
 from octarm_gym.envs.interfaces import Policy, TaskEnv
@@ -28,46 +29,6 @@ from octarm_gym.envs.interfaces import Policy, TaskEnv
 __all__ = ["AgentPolicy", "TrainedPolicy", "load_run_policy", "load_policy", "run_interface"]
 
 _CACHE: dict[tuple[str, float], tuple[Any, Any]] = {}
-
-
-class AgentPolicy:
-    """The ``predict`` of a loaded agent (:class:`~octarm_gym.envs.interfaces.Policy`): the
-    observation check, the network's action (:meth:`act`, per subclass), a residual agent's
-    baseline added (:meth:`ResidualController.combine`), the action in :attr:`action_dtype`.
-
-    Subclasses set ``obs_dim``, ``residual`` (None: a plain agent) and ``action_dtype``.
-    """
-
-    name = "agent"
-    obs_dim: int
-    residual: ResidualController | None = None
-    action_dtype: Any = np.float32
-
-    def act(self, batch: np.ndarray, deterministic: bool) -> np.ndarray:
-        """The network's actions ``(B, action_dim)`` for raw observations ``(B, obs_dim)``."""
-        raise NotImplementedError
-
-    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
-                deterministic: bool = True) -> tuple[np.ndarray, Any]:
-        obs = np.asarray(observation, dtype=np.float64)
-        if obs.ndim not in (1, 2) or obs.shape[-1] != self.obs_dim:
-            raise ValueError(f"observation must have shape ({self.obs_dim},) or "
-                             f"(batch, {self.obs_dim}), got {obs.shape}")
-        single = obs.ndim == 1
-        batch = obs.reshape(-1, self.obs_dim)
-        action = np.asarray(self.act(batch, deterministic), dtype=np.float64).reshape(
-            batch.shape[0], -1)
-        if self.residual is not None:
-            starts = None if episode_start is None else np.broadcast_to(
-                np.asarray(episode_start, dtype=bool).reshape(-1), (batch.shape[0],))
-            action = self.residual.combine(action, self.residual.base_action(batch, starts))
-        action = action.astype(self.action_dtype)
-        return (action[0] if single else action), state
-
-    def reset(self) -> None:
-        """Start a new episode (clears the residual baseline's per-episode state)."""
-        if self.residual is not None:
-            self.residual.reset()
 
 
 class TrainedPolicy(AgentPolicy):

@@ -56,7 +56,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="a baseline config override, e.g. boundary_layer_factor=3 "
                              "(repeatable; values in YAML syntax)")
     parser.add_argument("--task-set", action="append", default=[], metavar="KEY=VALUE",
-                        help="a task keyword, e.g. level=dynamic for OctArm/SelfMotion-v0 "
+                        help="a task keyword, e.g. level=dynamic for the self-motion task "
                              "(repeatable; values in YAML syntax)")
     parser.add_argument("--preflight", type=float, metavar="S",
                         help="seconds of the pre-flight dry run (default: the calibration's)")
