@@ -17,9 +17,8 @@ import numpy as np
 
 from octarm_gym.envs import config as C
 from octarm_gym.envs.task_side import dof_names
-from octarm_gym.model._pcc_kernels import STATUS_DEGENERATE
 from octarm_gym.model.actuation import PneumaticActuation, PneumaticParams
-from octarm_gym.model.dynamics import STATUS_REASONS, PlanarPCC
+from octarm_gym.model.dynamics import STATUS_DEGENERATE, STATUS_REASONS, PlanarPCC
 from octarm_gym.model.params import PlanarParams
 
 

@@ -26,6 +26,8 @@ from octarm_gym.model.batching import broadcast_batch
 from octarm_gym.model.params import PlanarParams, default_params
 
 INTEGRATORS = {"rk4": 0, "semi_implicit_euler": 1}
+# the integrators' per-row status codes (``step`` returns them; 0 = OK)
+STATUS_OK, STATUS_NONFINITE, STATUS_DEGENERATE = K.STATUS_OK, K.STATUS_NONFINITE, K.STATUS_DEGENERATE
 STATUS_REASONS = {K.STATUS_OK: None, K.STATUS_NONFINITE: "non-finite state (diverged)",
                   K.STATUS_DEGENERATE: "degenerate configuration (mass matrix not positive definite)"}
 # batches at least this large (rows x steps for the integrator) run on all numba threads

@@ -202,6 +202,11 @@ def private_accesses(name: str, path: Path) -> list[str]:
                         and node.module.startswith("octarm_gym") and node.module != own \
                         and _package_of(node.module) != own:
                     out.append(f"from {node.module} import {a.name}")
+            private_module = any(p.startswith("_") and not p.startswith("__")
+                                 for p in node.module.split("."))
+            if private_module and node.module.startswith("octarm_gym") \
+                    and _package_of(node.module) != own:
+                out.append(f"from {node.module} import ...")
     for node in ast.walk(tree):
         if not (isinstance(node, ast.Attribute) and node.attr.startswith("_")
                 and not node.attr.startswith("__")):
@@ -238,3 +243,16 @@ def test_the_private_check_sees_the_mirror_pattern(tmp_path: Path) -> None:
     found = private_accesses("octarm_gym.hardware.task", src)
     assert sorted(found) == sorted(["from octarm_gym.envs.core import _helper",
                                     "env._core._observe", "env._core"])
+
+
+def test_no_private_module_is_imported_from_another_package() -> None:
+    """``octarm_gym.model._pcc_kernels`` and the like are the model's own: every other package
+    (the envs included) reaches them through the public module that wraps them."""
+    bad = []
+    for name, path in sorted(package_modules().items()):
+        for mod in sorted(imports_of(name, path)):
+            parts = mod.split(".")
+            private = any(p.startswith("_") and not p.startswith("__") for p in parts[:-1])
+            if private and _package_of(".".join(parts[:-1])) != _package_of(name):
+                bad.append(f"{name} imports {mod}")
+    assert not bad, "\n".join(bad)
