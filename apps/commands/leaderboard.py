@@ -79,6 +79,7 @@ def run(args: argparse.Namespace, registry: Any = None, console: Any = None) -> 
 
     from octarm_gym.apps.backends import backend_from_args
     from octarm_gym.apps.leaderboard.config import load_config
+    from octarm_gym.apps.leaderboard.html import write_html
     from octarm_gym.apps.leaderboard.policies import default_registry
     from octarm_gym.apps.leaderboard.report import (
         collect_metadata,
@@ -162,6 +163,7 @@ def run(args: argparse.Namespace, registry: Any = None, console: Any = None) -> 
     if args.force:
         _remove_old_plots(out)
     write_outputs(out, plan, rows, outcome.results, meta)
+    write_html(out, plan, rows, outcome.results, meta)  # after the plots it inlines
     if not args.force and not partial:  # `latest`: the newest complete run
         update_latest(out)
     print_tables(plan, rows, console)
