@@ -80,9 +80,10 @@ scenarios:
   # episode's seed (hidden: seed) within the hidden_ranges of configs/hardware/emulator.yaml;
   # the baselines run with the calibration's policy_defaults, as `octarm deploy` runs them.
   # A safety stop is a failure ("safety stop (hard_limit): ..."). episodes: at most this many
-  # episodes per rig cell: a rig episode of 10 s takes minutes at 1 kHz (README "Sim-to-real").
+  # episodes per rig cell: a 10 s rig episode costs 2-6 s on an idle machine, minutes on a
+  # loaded one (README "Sim-to-real").
   rig:
-    rig: {episodes: 2, hidden: seed, calibration: octarm, emulator: {}}
+    rig: {episodes: 5, hidden: seed, calibration: octarm, emulator: {}}
 
 # names of the policy registry (the baselines: baselines/registry.py); a policy
 # runs only on the tasks it applies to. overrides: keyword arguments of its factory.
