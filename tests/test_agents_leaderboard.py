@@ -127,8 +127,8 @@ def test_the_configs_trained_agents_rank_by_default_and_no_trained_leaves_them_o
 
 
 @pytest.mark.parametrize("trained, needle", [(["no_such_agent"], "no_such_agent"),
-                                             ("ppo_tracking", "must be a list"),
-                                             ([3], "names or paths")])
+                                             ("ppo_tracking", "key 'trained': Input should be a valid list"),
+                                             ([3], "key 'trained.0': Input should be a valid string")])
 def test_a_bad_trained_entry_is_one_line_before_any_episode(tmp_path, capsys, trained, needle):
     config = _config_with_trained(tmp_path, trained)
     out = tmp_path / "results"

@@ -92,12 +92,13 @@ def test_resume_continues_the_step_count_and_the_replay_buffer(tmp_path):
         train(more, run.path, progress=False)
 
 
+pytestmark = [pytest.mark.slow, pytest.mark.training]
+
 _SCRIPT = """
 import sys
 from agents_fakes import tiny_config
 from octarm_gym.agents.train import train
 
-pytestmark = [pytest.mark.slow, pytest.mark.training]
 cfg = tiny_config("tracking", "ppo", steps=10**7, checkpoint_freq=256)
 train(cfg, sys.argv[1], progress=False)
 """

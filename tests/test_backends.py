@@ -74,7 +74,7 @@ def test_backend_ray_without_ray_says_how_to_install_it(setup, capsys, monkeypat
     (["tune", "tiny.yml", "--trials", "two"], "invalid int value"),
     (["tune", "tiny.yml"], "--trials"),
     (["tune", "tiny.yml", "--trials", "2", "--space", "nope.yml"], "no such file"),
-    (["tune", "tiny.yml", "--trials", "2", "--space", "a_file"], "expected a YAML mapping"),
+    (["tune", "tiny.yml", "--trials", "2", "--space", "a_file"], "expected a mapping of config keys"),
     (["tune", "tiny.yml", "--trials", "2", "--space", "badkey.yml"], "no_such_key"),
     (["tune", "tiny.yml", "--trials", "2", "--space", "badval.yml"], "n_epochs='many' does not fit"),
     (["tune", "tiny.yml", "--trials", "2", "--space", "space.yml", "--metric", "rms_e2"],

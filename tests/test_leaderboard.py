@@ -237,7 +237,7 @@ def test_existing_results_are_never_silently_overwritten(tmp_path):
     assert command.run(args_for(tmp_path, *forced), registry=reg, console=quiet()) == 0
     assert policies_in(first) == {"random"}
     assert sorted(p.name for p in first.iterdir()) == sorted(
-        ["leaderboard.json", "leaderboard.csv", "leaderboard.md", "plots"])
+        ["leaderboard.json", "leaderboard.csv", "leaderboard.md", "leaderboard.html", "plots"])
     assert resolve_latest(root) == second
 
 
