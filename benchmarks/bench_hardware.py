@@ -23,6 +23,7 @@ import logging
 import os
 import platform
 import re
+import secrets
 import subprocess
 import sys
 import tempfile
@@ -80,6 +81,11 @@ def run(uri: str, rate: int, policy: str, seconds: float, factor: float, quiet: 
 
 
 def main() -> None:
+    # both sides need the same rig key (hardware/PROTOCOL.md); without one configured, the
+    # benchmark's emulator and host share a throwaway key in the environment
+    if not os.environ.get("OCTARM_RIG_KEY") and not os.path.exists(
+            os.path.expanduser("~/.config/octarm/rig.key")):
+        os.environ["OCTARM_RIG_KEY"] = secrets.token_hex(32)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=5.0)
     parser.add_argument("--rates", type=int, nargs="+", default=[500, 1000])
