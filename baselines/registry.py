@@ -34,6 +34,9 @@ REGISTRY: dict[str, tuple[str, tuple[str, ...]]] = {
     # the same laws with the pneumatic pressure lag compensated (configs: actuator_aware: true)
     "computed_torque_pd_lag_comp": ("octarm_gym.baselines.computed_torque:ComputedTorquePD",
                                     ("tracking", "spatial_tracking")),
+    # the PD with integral action against static force errors (configs: integral_gain)
+    "computed_torque_pid": ("octarm_gym.baselines.computed_torque:ComputedTorquePD",
+                            ("tracking", "spatial_tracking")),
     "sliding_mode_boundary_layer_lag_comp": (
         "octarm_gym.baselines.sliding_mode:SlidingModeController",
         ("tracking", "spatial_tracking")),

@@ -93,6 +93,7 @@ policies:
   sliding_mode_boundary_layer: {overrides: {}}
   computed_torque_pd_lag_comp: {overrides: {}}              # pneumatic lag compensated
   sliding_mode_boundary_layer_lag_comp: {overrides: {}}
+  computed_torque_pid: {overrides: {}}                      # integral action (rig's static force error)
   teleop_feedback_linearization: {overrides: {}}
   resolved_rate_self_motion: {overrides: {}}
   resolved_rate_reach: {overrides: {}}

@@ -9,3 +9,7 @@ kv: [50.0, 50.0, 50.0, 50.0, 50.0, 50.0]       # 1/s
 actuator_aware: false
 lead_bound: 2.0          # high-frequency gain bound of the lead (sensor noise amplified <= this);
                          # 4 tracks sines better on most seeds but drives seed 1 out of its limits
+# Integral action (computed_torque_pid): 0 is the thesis PD; the integral force is clamped to
+# integral_limit x the action bound and frozen where the command saturates (anti-windup).
+integral_gain: 0.0       # 1/s^3, a number or one per DOF
+integral_limit: 0.3      # fraction of the action bound, in (0, 1]
