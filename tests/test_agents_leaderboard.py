@@ -72,7 +72,9 @@ def test_the_training_evaluator_uses_the_leaderboard_beside_the_best_baseline(tm
                       eval_episode_seconds=0.5)
     cache = tmp_path / "reference.json"
     ev = LeaderboardEvaluator(cfg, cache=cache, workers=1)
-    assert ev.reference_name in ("computed_torque_pd", "sliding_mode_boundary_layer")
+    # the best baseline on the evaluation episodes is a model-based controller, never a floor
+    assert ev.reference_name.startswith(("computed_torque", "sliding_mode"))
+    assert ev.reference_name not in ("zero", "random")
     result = ev(make_policy)
     assert {"return", "failure_rate", "rms_config_error", "ref_rms_config_error"} <= set(
         result.metrics)
