@@ -1,9 +1,10 @@
 """The baseline registry: ``make_baseline(name, env, **overrides)``.
 
 Each baseline has a row in :data:`REGISTRY` (``name -> (entry point "module:Class", tasks)``)
-and a YAML file ``configs/baselines/<name>.yaml`` with its default keyword arguments: the
-YAML's keys are exactly the overrides ``make_baseline`` accepts. The class is imported only
-when it is made.
+and a YAML file ``configs/baselines/<name>.yaml`` with its default keyword arguments. The
+overrides ``make_baseline`` accepts are the keywords of the class's signature
+(:func:`baseline_keywords`); a keyword the YAML leaves out takes the class's default. The
+class is imported when it is made or its keywords are asked for.
 
 To add a baseline: append a row to :data:`REGISTRY` and add its YAML file; the class takes
 ``(env, **config)`` (see :class:`octarm_gym.baselines.base.BaselinePolicy`).
@@ -12,6 +13,7 @@ To add a baseline: append a row to :data:`REGISTRY` and add its YAML file; the c
 from __future__ import annotations
 
 import importlib
+import inspect
 from typing import Any
 
 from octarm_gym.baselines.base import TASKS
@@ -19,7 +21,7 @@ from octarm_gym.config import load_yaml
 from octarm_gym.envs.interfaces import Policy, TaskEnv
 
 __all__ = ["REGISTRY", "BASELINES", "make_baseline", "baseline_tasks", "baseline_config",
-           "baseline_class"]
+           "baseline_class", "baseline_keywords"]
 
 # name -> ("module:Class", task families it applies to). Order = leaderboard order.
 # A new baseline: a row here and its defaults in configs/baselines/<name>.yaml.
@@ -71,8 +73,8 @@ def baseline_tasks(name: str) -> tuple[str, ...]:
 def baseline_config(name: str) -> dict[str, Any]:
     """The default keyword arguments of ``name`` (``configs/baselines/<name>.yaml``).
 
-    A YAML with ``extends: <other baseline>`` starts from the other's config and changes only
-    the keys it lists (which must exist there)."""
+    A YAML with ``extends: <other baseline>`` starts from the other's config and sets the
+    keys it lists (keywords of the class of ``name``, :func:`baseline_keywords`)."""
     _check_name(name)
     try:
         data = dict(load_yaml(f"baselines/{name}.yaml"))
@@ -85,10 +87,11 @@ def baseline_config(name: str) -> dict[str, Any]:
     if parent == name:
         raise ValueError(f"configs/baselines/{name}.yaml extends itself")
     base = baseline_config(parent)
-    unknown = sorted(set(data) - set(base))
+    allowed = set(base) | set(baseline_keywords(name))
+    unknown = sorted(set(data) - allowed)
     if unknown:
         raise ValueError(f"configs/baselines/{name}.yaml: unknown key(s) {unknown} for "
-                         f"{parent!r}; allowed keys are {sorted(base)}")
+                         f"{parent!r}; allowed keys are {sorted(allowed)}")
     base.update(data)
     return base
 
@@ -100,6 +103,13 @@ def baseline_class(name: str) -> type:
     return getattr(importlib.import_module(module), attr)
 
 
+def baseline_keywords(name: str) -> tuple[str, ...]:
+    """The keyword arguments the class of ``name`` takes besides the env (its signature)."""
+    kinds = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
+    params = inspect.signature(baseline_class(name)).parameters
+    return tuple(k for k, p in params.items() if k != "env" and p.kind in kinds)
+
+
 def make_baseline(name: str, env: TaskEnv, **overrides: Any) -> Policy:
     """A policy ``name`` for ``env``, with its YAML defaults updated by ``overrides``.
 
@@ -107,10 +117,11 @@ def make_baseline(name: str, env: TaskEnv, **overrides: Any) -> Policy:
     for an unknown override, and the tasks of ``name`` when the env's task is not one.
     """
     config = baseline_config(name)
-    unknown = sorted(set(overrides) - set(config))
+    allowed = set(config) | set(baseline_keywords(name))
+    unknown = sorted(set(overrides) - allowed)
     if unknown:
         raise ValueError(f"baseline {name!r}: unknown override(s) {unknown}; allowed keys "
-                         f"are {sorted(config)}")
+                         f"are {sorted(allowed)}")
     task = getattr(getattr(env, "unwrapped", env), "task", None)
     tasks = baseline_tasks(name)
     if task not in tasks:

@@ -4,12 +4,16 @@ error and the PID none, and the anti-windup bounds the integral force."""
 
 from __future__ import annotations
 
+import inspect
+
 import gymnasium as gym
 import numpy as np
 import pytest
 
 import octarm_gym  # noqa: F401  (registers the env ids)
 from octarm_gym.baselines import make_baseline
+from octarm_gym.baselines import registry as R
+from octarm_gym.baselines.computed_torque import ComputedTorquePD
 from octarm_gym.baselines.registry import baseline_config
 
 
@@ -96,9 +100,31 @@ def test_anti_windup_bounds_the_integral_force(env):
 
 def test_pid_config_extends_the_pd():
     pd, pid = baseline_config("computed_torque_pd"), baseline_config("computed_torque_pid")
-    assert pd["integral_gain"] == 0.0
-    assert {k: v for k, v in pid.items() if k not in ("integral_gain",)} == \
-        {k: v for k, v in pd.items() if k not in ("integral_gain",)}
+    # the PD's YAML leaves integral action to the class's defaults: gain 0, limit 0.3
+    assert "integral_gain" not in pd and "integral_limit" not in pd
+    defaults = inspect.signature(ComputedTorquePD).parameters
+    assert (defaults["integral_gain"].default, defaults["integral_limit"].default) == (0.0, 0.3)
+    assert {k: v for k, v in pid.items() if k not in ("integral_gain", "integral_limit")} == pd
     with pytest.raises(ValueError, match="integral_gain"):
         make_baseline("computed_torque_pid", gym.make("OctArm/ConfigTracking-v0"),
                       integral_gain=-1.0)
+
+
+def test_the_pd_takes_its_integral_keywords_as_overrides(env):
+    pd = make_baseline("computed_torque_pd", env)
+    assert np.all(pd.ki == 0.0)
+    assert np.array_equal(pd.integral_bound, 0.3 * env.unwrapped.action_scale)
+    pd = make_baseline("computed_torque_pd", env, integral_limit=0.5)
+    assert np.array_equal(pd.integral_bound, 0.5 * env.unwrapped.action_scale)
+
+
+def test_extends_accepts_the_class_keywords_the_parent_leaves_out(monkeypatch):
+    files = {"baselines/computed_torque_pd.yaml": {"kp": 1.0, "kv": 2.0},
+             "baselines/computed_torque_pid.yaml": {"extends": "computed_torque_pd",
+                                                    "integral_limit": 0.5}}
+    monkeypatch.setattr(R, "load_yaml", lambda name: dict(files[name]))
+    assert baseline_config("computed_torque_pid") == {"kp": 1.0, "kv": 2.0, "integral_limit": 0.5}
+    files["baselines/computed_torque_pid.yaml"]["integral_limt"] = 0.5
+    with pytest.raises(ValueError, match=r"computed_torque_pid.yaml: unknown key\(s\) "
+                                         r"\['integral_limt'\].*'integral_limit', 'kp'"):
+        baseline_config("computed_torque_pid")

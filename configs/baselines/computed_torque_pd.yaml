@@ -9,7 +9,5 @@ kv: [50.0, 50.0, 50.0, 50.0, 50.0, 50.0]       # 1/s
 actuator_aware: false
 lead_bound: 2.0          # high-frequency gain bound of the lead (sensor noise amplified <= this);
                          # 4 tracks sines better on most seeds but drives seed 1 out of its limits
-# Integral action (computed_torque_pid): 0 is the thesis PD; the integral force is clamped to
-# integral_limit x the action bound and frozen where the command saturates (anti-windup).
-integral_gain: 0.0       # 1/s^3, a number or one per DOF
-integral_limit: 0.3      # fraction of the action bound, in (0, 1]
+# Integral action (integral_gain, integral_limit): off here (the class's default gain 0 is the
+# thesis PD bit for bit); computed_torque_pid.yaml sets it.
