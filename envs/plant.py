@@ -5,7 +5,9 @@
 model of each row (the nominal one, scaled by ``plant_scale``, or drawn per episode within
 the ``mismatch`` ranges), the pneumatic actuation (regulator lag and extensor forces,
 :class:`~octarm_gym.model.actuation.PneumaticActuation`) and the integration of one control
-period (:meth:`PlanarPCC.step`, zero-order hold). It writes the true state ``q, qd`` that the
+period (:meth:`PlanarPCC.step`, zero-order hold; pneumatic: one compiled call of
+:class:`~octarm_gym.model.pneumatic_step.PneumaticPeriod` for the lag, the allocation and the
+integration). It writes the true state ``q, qd`` that the
 task side then evaluates; on the rig the measured state takes its place and no plant runs.
 """
 
@@ -20,13 +22,15 @@ from octarm_gym.envs.task_side import dof_names
 from octarm_gym.model.actuation import PneumaticActuation, PneumaticParams
 from octarm_gym.model.dynamics import STATUS_DEGENERATE, STATUS_REASONS, PlanarPCC
 from octarm_gym.model.params import PlanarParams
+from octarm_gym.model.pneumatic_step import PneumaticPeriod, supports
 
 
 class PlantSide:
     """Model(s), mismatch, actuation and integration of the ``B`` rows (a mixin of TaskCore).
 
     Sets ``kinematic``, ``q_names``, ``nominal_model``, the limits ``q_min, q_max, qd_max``,
-    ``action_scale``, ``pneumatic`` (or None), ``pressure`` and the state ``q, qd``.
+    ``action_scale``, ``pneumatic`` (or None), ``pneumatic_period`` (the compiled control
+    period, or None: :meth:`_pneumatic_reference`), ``pressure`` and the state ``q, qd``.
     """
 
     B: int
@@ -39,6 +43,7 @@ class PlantSide:
     actuation: str
     physics_dt: float
     n_substeps: int
+    pneumatic_period: PneumaticPeriod | None = None
 
     def _setup_dynamic_planar(self) -> None:
         """Plant(s), actuation and limits of the planar 3-section arm (dynamic tasks)."""
@@ -56,6 +61,10 @@ class PlantSide:
             self.pneumatic = PneumaticActuation(
                 PneumaticParams.from_dict(self.config["pneumatic"], p.n_sections), p.tau_max)
             self.pressure = np.full((self.B, p.n_sections, 3), self.pneumatic.params.p_bias)
+            template = self._shared_plant or self._make_model(self._plant_base)
+            self.pneumatic_period = PneumaticPeriod(
+                self.pneumatic, template, self.B, per_row=self._shared_plant is None
+            ) if supports(template) else None
         else:
             self.pneumatic = None
         self.q = np.tile(p.q_rest, (self.B, 1))
@@ -98,6 +107,8 @@ class PlantSide:
             return
         factors = self._draw_factors(b, rng)
         self._plants[b] = self._make_model(self._plant_base.scaled(**factors))
+        if self.pneumatic_period is not None:
+            self.pneumatic_period.set_plant(b, self._plants[b])
 
     def _plant_step(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, n_steps: int,
                     rows: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -123,30 +134,47 @@ class PlantSide:
     def _physics(self, cmd: np.ndarray, active: np.ndarray | None
                  ) -> tuple[np.ndarray, np.ndarray]:
         """Apply the physical command for one control period: ``(applied, status)``."""
-        rows = None if active is None else np.flatnonzero(active)
         if self.pneumatic is None:
+            rows = None if active is None else np.flatnonzero(active)
             q, qd, status = self._plant_step(self.q, self.qd, cmd, self.n_substeps, rows)
             applied = cmd
-        else:
-            act = self.pneumatic
-            p_cmd = act.pressures(act.allocate(self.q, cmd))
-            gain = self.actuator_factors.get("force_gain")
-            if gain is not None:  # the regulators deliver gain x the pressure asked for
-                p_cmd = np.minimum(p_cmd * gain[:, :, None], act.params.p_max)
+        elif self.pneumatic_period is not None:  # state and pressures advance in place
             lag = self.actuator_factors.get("time_constant")
-            q, qd, p, applied, status = act.substeps(
-                lambda q, qd, tau: self._plant_step(q, qd, tau, 1, rows), self.q, self.qd,
-                self.pressure, p_cmd, self.physics_dt, self.n_substeps,
-                None if lag is None else act.params.time_constant * lag[:, :, None])
-            if active is None:
-                self.pressure = p
-            else:
-                self.pressure[active] = p[active]
+            return self.pneumatic_period.run(
+                self.q, self.qd, self.pressure, cmd, self.physics_dt, self.n_substeps, active,
+                self.actuator_factors.get("force_gain"),
+                None if lag is None else self.pneumatic.params.time_constant * lag[:, :, None])
+        else:
+            q, qd, applied, status = self._pneumatic_reference(cmd, active)
         if active is None:
             self.q, self.qd = q, qd
         else:
             self.q[active], self.qd[active] = q[active], qd[active]
         return applied, status
+
+    def _pneumatic_reference(self, cmd: np.ndarray, active: np.ndarray | None
+                             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The pneumatic control period from Python, one plant step per physics step
+        (:meth:`PneumaticActuation.substeps`): the path of plants the compiled period does
+        not run (the Appendix D model) and the reference it is tested against
+        (``tests/test_pneumatic_compiled.py``). Updates the pressures; returns
+        ``(q, qd, applied, status)``."""
+        rows = None if active is None else np.flatnonzero(active)
+        act = self.pneumatic
+        p_cmd = act.pressures(act.allocate(self.q, cmd))
+        gain = self.actuator_factors.get("force_gain")
+        if gain is not None:  # the regulators deliver gain x the pressure asked for
+            p_cmd = np.minimum(p_cmd * gain[:, :, None], act.params.p_max)
+        lag = self.actuator_factors.get("time_constant")
+        q, qd, p, applied, status = act.substeps(
+            lambda q, qd, tau: self._plant_step(q, qd, tau, 1, rows), self.q, self.qd,
+            self.pressure, p_cmd, self.physics_dt, self.n_substeps,
+            None if lag is None else act.params.time_constant * lag[:, :, None])
+        if active is None:
+            self.pressure = p
+        else:
+            self.pressure[active] = p[active]
+        return q, qd, applied, status
 
 
 __all__ = ["PlantSide"]
