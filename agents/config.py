@@ -24,10 +24,13 @@ evaluation intervals, the leaderboard task the agent is evaluated on::
       algo: ppo
       eval_task: tracking_sines
 
-Validation happens before anything is built: an unknown key, a value of the wrong type, an
-unknown algorithm, policy, wrapper or baseline raises a ValueError naming the key and the
-allowed values. rl-zoo3's Python strings (``"dict(...)"``, ``nn.ReLU``) are parsed as
-literals, never evaluated.
+Validation happens before anything is built, with the schemas of :mod:`octarm_gym.schema`:
+:class:`RunSection` for the ``octarm`` block, and for the env block rl-zoo3's keys plus the
+algorithm's constructor arguments, declared by its signature (:func:`hyperparams_schema`,
+``policy_kwargs`` by the policy class's, :func:`policy_kwargs_schema`). An unknown key, a
+value of the wrong type, an unknown algorithm, policy, wrapper or baseline raises a one-line
+ValueError naming the file, line and key. rl-zoo3's Python strings (``"dict(...)"``,
+``nn.ReLU``) are parsed as literals, never evaluated.
 """
 
 from __future__ import annotations
@@ -35,9 +38,9 @@ from __future__ import annotations
 import ast
 import copy
 import difflib
+import functools
 import importlib
 import inspect
-import math
 import re
 import types
 import typing
@@ -48,15 +51,30 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import yaml
-from pydantic import Field, NonNegativeInt, PositiveFloat, PositiveInt, field_validator
+from pydantic import (
+    AfterValidator,
+    AllowInfNan,
+    BeforeValidator,
+    Field,
+    NonNegativeInt,
+    PlainValidator,
+    PositiveFloat,
+    PositiveInt,
+    ValidationError,
+    WrapValidator,
+    create_model,
+    field_validator,
+    model_validator,
+)
 
 from octarm_gym.agents.residual import RESIDUAL_WRAPPER, ResidualSpec
-from octarm_gym.config import check_keys, config_path
+from octarm_gym.config import config_path
 from octarm_gym.envs.tasks import BY_ID, TASK_SPECS
 from octarm_gym.schema import Lines, Schema, one_of, read_yaml, validate
 
 __all__ = [
     "ALGOS", "OFF_POLICY", "RUN_DEFAULTS", "RunSection", "ResidualKwargs", "AgentConfig",
+    "ZooBlock", "NormalizeKwargs", "hyperparams_schema", "policy_kwargs_schema",
     "load_agent_config", "parse_agent_config",
     "apply_overrides", "agent_config_names", "agent_config_name", "env_family",
 ]
@@ -90,7 +108,6 @@ RUNNER_ARGS = ("self", "policy", "env", "tensorboard_log", "verbose", "seed", "d
 POLICY_ARGS_SKIPPED = ("self", "observation_space", "action_space", "lr_schedule",
                        "features_extractor_class", "optimizer_class")
 SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf")
-NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "epsilon", "gamma")
 _NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")
 ACTIVATIONS = ("ReLU", "Tanh", "ELU", "LeakyReLU", "SiLU", "GELU", "Sigmoid", "Softplus")
 
@@ -198,110 +215,194 @@ def parse_literal(text: str, where: str) -> Any:
     return ev(tree.body)
 
 
-def activation_class(name: Any, where: str) -> type:
-    """``"nn.ReLU"`` (or ``"ReLU"``) -> ``torch.nn.ReLU``."""
+def _activation_name(name: Any) -> str:
+    """``"nn.ReLU"`` (or ``"ReLU"``) -> ``"ReLU"``, else a ValueError listing the valid ones."""
     short = name.removeprefix("nn.") if isinstance(name, str) else None
     if short not in ACTIVATIONS:
-        raise ValueError(f"{where}: unknown activation {name!r}; valid ones are "
+        raise ValueError(f"unknown activation {name!r}; valid ones are "
                          f"{['nn.' + a for a in ACTIVATIONS]}")
+    return short
+
+
+def activation_class(name: Any, where: str) -> type:
+    """``"nn.ReLU"`` (or ``"ReLU"``) -> ``torch.nn.ReLU``."""
+    try:
+        short = _activation_name(name)
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from None
     import torch.nn as nn
 
     return getattr(nn, short)
 
 
-# ------------------------------------------------------------------ type checks
-def _type_text(ann: Any) -> str:
-    if ann is inspect.Parameter.empty:
-        return "any"
-    if ann is type(None):
-        return "null"
-    origin = typing.get_origin(ann)
-    if origin in (typing.Union, types.UnionType):
-        return " | ".join(_type_text(a) for a in typing.get_args(ann))
-    if origin is tuple:
-        return "[" + ", ".join(_type_text(a) for a in typing.get_args(ann)) + "]"
-    if origin in (dict, Mapping) or ann is dict:
-        return "mapping"
-    if origin is list:
-        return "list"
-    if origin is CallableABC:
-        return "'lin_<number>'"
-    return getattr(ann, "__name__", str(ann))
-
-
-def _matches(value: Any, ann: Any) -> bool:
-    if ann is inspect.Parameter.empty or ann is Any:
-        return True
-    if ann is type(None) or ann is None:
-        return value is None
-    origin = typing.get_origin(ann)
-    if origin in (typing.Union, types.UnionType):
-        return any(_matches(value, a) for a in typing.get_args(ann))
-    if origin is tuple:
-        args = typing.get_args(ann)
-        return (isinstance(value, (list, tuple)) and len(value) == len(args)
-                and all(_matches(v, a) for v, a in zip(value, args)))
-    if origin in (dict, Mapping) or ann is dict:
-        return isinstance(value, Mapping)
-    if origin is list:
-        (arg,) = typing.get_args(ann) or (Any,)
-        return isinstance(value, list) and all(_matches(v, arg) for v in value)
-    if origin is CallableABC:  # schedules: rl-zoo3's "lin_<x>" strings
-        return isinstance(value, str) and _is_schedule(value)
-    if ann is bool:
-        return isinstance(value, bool)
-    if ann is int:
-        return isinstance(value, int) and not isinstance(value, bool)
-    if ann is float:
-        return isinstance(value, (int, float)) and not isinstance(value, bool)
-    if ann is str:
-        return isinstance(value, str)
-    return False  # classes, devices, noise objects: not settable from a config
-
-
-def _is_schedule(value: str) -> bool:
-    kind, _, number = value.partition("_")
-    if kind != "lin":
-        return False
-    try:
-        float(number)
-    except ValueError:
-        return False
-    return True
-
-
-def _algo_parameters(algo: str) -> dict[str, inspect.Parameter]:
-    cls = _import(ALGOS[algo])
-    params = dict(inspect.signature(cls.__init__).parameters)
-    return {k: p for k, p in params.items() if k not in RUNNER_ARGS and k not in ZOO_KEYS}
-
-
-def _policy_parameters(algo: str) -> dict[str, inspect.Parameter]:
-    cls = _import(POLICY_CLASSES[algo])
-    params = dict(inspect.signature(cls.__init__).parameters)
-    return {k: p for k, p in params.items() if k not in POLICY_ARGS_SKIPPED}
-
-
+# ------------------------------------------------------------------ the hyperparameter schemas
 def _import(target: str) -> Any:
     module, _, attr = target.partition(":")
     return getattr(importlib.import_module(module), attr)
 
 
-def _check_value(name: str, value: Any, param: inspect.Parameter, where: str) -> None:
-    if not _matches(value, param.annotation):
-        raise ValueError(f"{where}.{name} must be {_type_text(param.annotation)}, "
-                         f"got {value!r}")
-    if isinstance(value, float) and not math.isfinite(value):
-        raise ValueError(f"{where}.{name} must be finite, got {value!r}")
+def _is_schedule(value: str) -> str:
+    kind, _, number = value.partition("_")
+    try:
+        float(number)
+    except ValueError:
+        kind = ""
+    if kind != "lin":
+        raise ValueError(f"a schedule is 'lin_<number>', got {value!r}")
+    return value
 
 
-def _int_like(value: Any, where: str, minimum: int = 1) -> int:
+def _as_tuple(value: Any) -> Any:
+    return tuple(value) if isinstance(value, list) else value  # YAML has no tuples
+
+
+def _not_settable(value: Any) -> Any:
+    raise ValueError("not settable from a config")
+
+
+def _field_type(ann: Any) -> tuple[Any, str]:
+    """A signature annotation as a schema type (strict, finite floats) and as the text the
+    error names: ``float | 'lin_<number>'`` for SB3's schedules (rl-zoo3's ``lin_<x>``);
+    classes, devices and noise objects are not settable from a config."""
+    if ann is inspect.Parameter.empty or ann is Any:
+        return Any, "any"
+    if ann is type(None) or ann is None:
+        return type(None), "null"
+    origin, args = typing.get_origin(ann), typing.get_args(ann)
+    if origin in (typing.Union, types.UnionType):
+        parts = [_field_type(a) for a in args]
+        union = typing.Union[tuple(t for t, _ in parts)]  # noqa: UP007 (built at run time)
+        return union, " | ".join(x for _, x in parts)
+    if origin is tuple:
+        parts = [_field_type(a) for a in args]
+        return (Annotated[tuple[tuple(t for t, _ in parts)], BeforeValidator(_as_tuple)],
+                "[" + ", ".join(x for _, x in parts) + "]")
+    if origin in (dict, Mapping) or ann is dict:
+        return dict[str, Any], "mapping"
+    if origin is list:
+        return list[_field_type(args[0] if args else Any)[0]], "list"
+    if origin is CallableABC:
+        return Annotated[str, AfterValidator(_is_schedule)], "'lin_<number>'"
+    if ann is float:
+        return Annotated[float, AllowInfNan(False)], "float"
+    if ann in (bool, int, str):
+        return ann, ann.__name__
+    return Annotated[Any, PlainValidator(_not_settable)], getattr(ann, "__name__", str(ann))
+
+
+def _expect(text: str) -> WrapValidator:
+    """A field's type error as ``must be <text>, got <value>``."""
+
+    def check(value: Any, handler: Any) -> Any:
+        try:
+            return handler(value)
+        except ValidationError:
+            raise ValueError(f"must be {text}, got {value!r}") from None
+
+    return WrapValidator(check)
+
+
+def _signature_fields(target: str, skipped: Sequence[str]) -> dict[str, Any]:
+    """Schema fields (all optional) for the keyword arguments of ``target``'s constructor."""
+    params = inspect.signature(_import(target).__init__).parameters
+    out: dict[str, Any] = {}
+    for name, param in params.items():
+        if name not in skipped and param.kind is not inspect.Parameter.VAR_KEYWORD:
+            t, text = _field_type(param.annotation)
+            out[name] = (Annotated[t, _expect(text)], None)
+    return out
+
+
+def _int_like(value: Any, where: str = "", minimum: int = 1) -> int:
     """An int, or a float with an integer value (YAML's ``!!float 5e5``), >= ``minimum``."""
     if isinstance(value, float) and value.is_integer():
         value = int(value)
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise ValueError(f"{where} must be an integer >= {minimum}, got {value!r}")
+        raise ValueError(f"{where + ' ' if where else ''}must be an integer >= {minimum}, "
+                         f"got {value!r}")
     return value
+
+
+def _train_freq_unit(value: Any) -> Any:
+    if isinstance(value, tuple) and value[1] not in ("step", "episode"):
+        raise ValueError(f"unit must be 'step' or 'episode', got {value[1]!r}")
+    return value
+
+
+IntLike = Annotated[Any, AfterValidator(_int_like)]
+TrainFreq = Annotated[int | Annotated[tuple[int, str], BeforeValidator(_as_tuple)],
+                      _expect("int | [int, str]")]
+
+
+class NormalizeKwargs(Schema):
+    """``normalize`` as a mapping: VecNormalize's keyword arguments."""
+
+    norm_obs: bool = True
+    norm_reward: bool = True
+    clip_obs: float = 10.0
+    clip_reward: float = 10.0
+    epsilon: float = 1e-8
+    gamma: float = 0.99
+
+
+NORMALIZE_KEYS = tuple(NormalizeKwargs.model_fields)
+
+
+class ZooBlock(Schema):
+    """rl-zoo3's own keys of an env block (the algorithm's arguments come from its signature)."""
+
+    n_timesteps: IntLike
+    n_envs: IntLike = 1
+    policy: Annotated[str, one_of(POLICIES, "policy")] = "MlpPolicy"
+    normalize: Annotated[bool | dict[str, Any] | str | None,
+                         _expect(f"true/false or a mapping of {list(NORMALIZE_KEYS)}")] = False
+    """checked as :class:`NormalizeKwargs` after a ``dict(...)`` string is parsed"""
+    policy_kwargs: Annotated[dict[str, Any] | str | None,
+                             _expect("a mapping or a 'dict(...)' string")] = None
+    """checked against the policy class's signature after a string is parsed"""
+    env_kwargs: Annotated[dict[str, Any] | None, _expect("a mapping")] = None
+    """the env's to check"""
+    env_wrapper: Any = None
+    """checked as the residual wrapper"""
+
+
+class OffPolicyZooBlock(ZooBlock):
+    """:class:`ZooBlock` of an off-policy algorithm: exploration noise."""
+
+    noise_type: Annotated[str, one_of(NOISE_TYPES, "noise")] | None = None
+    noise_std: Annotated[float, AllowInfNan(False)] | None = None
+    train_freq: Annotated[TrainFreq, AfterValidator(_train_freq_unit)] | None = None
+    """SB3's off-policy algorithms: an int or ``[n, "step" | "episode"]``"""
+
+    @model_validator(mode="after")
+    def _noise_std(self) -> OffPolicyZooBlock:
+        if self.noise_type is not None and not (self.noise_std or 0) > 0:
+            raise ValueError(f"noise_std must be a number > 0 with noise_type, got "
+                             f"{self.noise_std!r}")
+        return self
+
+
+@functools.cache
+def hyperparams_schema(algo: str) -> type[Schema]:
+    """The schema of an env block for ``algo``: rl-zoo3's keys and the algorithm's
+    constructor arguments (its signature, without what the runner sets)."""
+    base = OffPolicyZooBlock if algo in OFF_POLICY else ZooBlock
+    fields = _signature_fields(ALGOS[algo], (*RUNNER_ARGS, *ZOO_KEYS, *base.model_fields))
+    return create_model(f"{algo.upper()}Hyperparams", __base__=base, **fields)
+
+
+def _activation(value: Any) -> Any:
+    _activation_name(value)
+    return value
+
+
+@functools.cache
+def policy_kwargs_schema(algo: str) -> type[Schema]:
+    """The schema of ``policy_kwargs`` for ``algo``: its policy class's constructor arguments
+    (``activation_fn`` by name, ``nn.<activation>``)."""
+    fields = _signature_fields(POLICY_CLASSES[algo], POLICY_ARGS_SKIPPED)
+    fields["activation_fn"] = (Annotated[Any, AfterValidator(_activation)], None)
+    return create_model(f"{algo.upper()}PolicyKwargs", __base__=Schema, **fields)
 
 
 # ------------------------------------------------------------------ the config
@@ -484,60 +585,17 @@ def _check_residual(value: Any, family: str, where: str, source: str,
 def _check_hyperparams(hp: dict[str, Any], algo: str, family: str, source: str,
                        env_id: str, lines: Lines | None = None) -> None:
     where = f"{source}: {env_id}"
-    params = _algo_parameters(algo)
-    allowed = set(ZOO_KEYS) | set(params)
-    if algo not in OFF_POLICY:
-        allowed -= {"noise_type", "noise_std"}
-    check_keys(hp, allowed, where)
-    if "n_timesteps" not in hp:
-        raise ValueError(f"{where}: missing key 'n_timesteps'")
-    _int_like(hp["n_timesteps"], f"{where}.n_timesteps")
-    _int_like(hp.get("n_envs", 1), f"{where}.n_envs")
-    policy = hp.get("policy", "MlpPolicy")
-    if policy not in POLICIES:
-        raise ValueError(f"{where}.policy: unknown policy {policy!r}; valid ones are "
-                         f"{list(POLICIES)}")
-    for key, value in hp.items():
-        if key in params:
-            _check_value(key, value, params[key], where)
-    if hp.get("train_freq") is not None and isinstance(hp["train_freq"], list):
-        unit = hp["train_freq"][1]
-        if unit not in ("step", "episode"):
-            raise ValueError(f"{where}.train_freq: unit must be 'step' or 'episode', "
-                             f"got {unit!r}")
-    norm = hp.get("normalize", False)
-    if isinstance(norm, str):
-        norm = parse_literal(norm, f"{where}.normalize")
-    if not isinstance(norm, (bool, Mapping)) and norm is not None:
-        raise ValueError(f"{where}.normalize must be true/false or a mapping of "
-                         f"{list(NORMALIZE_KEYS)}, got {norm!r}")
-    if isinstance(norm, Mapping):
-        check_keys(dict(norm), set(NORMALIZE_KEYS), f"{where}.normalize")
-    pk = hp.get("policy_kwargs")
-    if pk is not None:
-        if isinstance(pk, str):
-            pk = parse_literal(pk, f"{where}.policy_kwargs")
-        if not isinstance(pk, Mapping):
-            raise ValueError(f"{where}.policy_kwargs must be a mapping or a 'dict(...)' "
-                             f"string, got {pk!r}")
-        pparams = _policy_parameters(algo)
-        check_keys(dict(pk), set(pparams), f"{where}.policy_kwargs")
-        for key, value in pk.items():
-            if key == "activation_fn":
-                activation_class(value, f"{where}.policy_kwargs.activation_fn")
-            else:
-                _check_value(key, value, pparams[key], f"{where}.policy_kwargs")
-    ek = hp.get("env_kwargs")
-    if ek is not None and not isinstance(ek, Mapping):
-        raise ValueError(f"{where}.env_kwargs must be a mapping, got {ek!r}")
-    if hp.get("noise_type") is not None:
-        if hp["noise_type"] not in NOISE_TYPES:
-            raise ValueError(f"{where}.noise_type: unknown noise {hp['noise_type']!r}; "
-                             f"valid ones are {list(NOISE_TYPES)}")
-        std = hp.get("noise_std")
-        if isinstance(std, bool) or not isinstance(std, (int, float)) or not std > 0:
-            raise ValueError(f"{where}.noise_std must be a number > 0 with noise_type, "
-                             f"got {std!r}")
+    validate(hyperparams_schema(algo), hp, source, lines, prefix=(env_id,))
+    # rl-zoo3's "dict(...)" strings, parsed, then checked as the mappings they stand for
+    for key, schema in (("normalize", NormalizeKwargs), ("policy_kwargs", policy_kwargs_schema(algo))):
+        value = hp.get(key)
+        if isinstance(value, str):
+            value = parse_literal(value, f"{where}.{key}")
+            if not isinstance(value, Mapping):
+                raise ValueError(f"{where}.{key} must be a mapping or a 'dict(...)' string, "
+                                 f"got {hp[key]!r}")
+        if isinstance(value, Mapping):
+            validate(schema, value, source, lines, prefix=(env_id, key))
     _check_residual(hp.get("env_wrapper"), family, where, source, (env_id,), lines)
 
 
@@ -662,12 +720,10 @@ def _override_keys(data: dict[str, Any], overrides: Sequence[str]) -> None:
         if parts[0] == RUN_SECTION:
             path, allowed, where = parts[1:2], set(RUN_DEFAULTS), RUN_SECTION
         elif algo in ALGOS and len(env_ids) == 1:
-            allowed = set(ZOO_KEYS) | set(_algo_parameters(algo))
-            if algo not in OFF_POLICY:
-                allowed -= {"noise_type", "noise_std"}
+            allowed = set(hyperparams_schema(algo).model_fields)
             path, where = parts[:1], env_ids[0]
             if len(parts) > 1 and parts[0] == "policy_kwargs":
-                path, allowed = parts[1:2], set(_policy_parameters(algo))
+                path, allowed = parts[1:2], set(policy_kwargs_schema(algo).model_fields)
                 where = f"{env_ids[0]}.policy_kwargs"
             elif len(parts) > 1 and parts[0] == "normalize":
                 path, allowed = parts[1:2], set(NORMALIZE_KEYS)

@@ -71,15 +71,16 @@ def _bad(path: list[str], value, remove: bool = False) -> dict:
 
 ENV = "OctArm/ConfigTracking-v0"
 BAD = [
-    (_bad([ENV, "n_stepz"], 64), ["n_stepz", "allowed keys", "n_steps"]),
-    (_bad([ENV, "n_steps"], "many"), ["n_steps must be int", "'many'"]),
+    (_bad([ENV, "n_stepz"], 64), ["n_stepz", "did you mean 'n_steps'"]),
+    (_bad([ENV, "n_steps"], "many"), ["key 'OctArm/ConfigTracking-v0.n_steps': must be int, "
+                                       "got 'many'"]),
     (_bad([ENV, "learning_rate"], "fast"), ["learning_rate", "lin_<number>"]),
     (_bad([ENV, "policy"], "CnnPolicy"), ["unknown policy 'CnnPolicy'", "MlpPolicy"]),
     (_bad([ENV, "policy_kwargs"], "dict(net_arhc=[8])"), ["net_arhc", "net_arch"]),
     (_bad([ENV, "policy_kwargs"], "dict(activation_fn=nn.Swish)"), ["nn.Swish"]),
     (_bad([ENV, "normalize"], {"norm_obz": True}), ["norm_obz", "norm_obs"]),
     (_bad([ENV, "noise_type"], "normal"), ["noise_type", "allowed keys"]),  # PPO: no noise
-    (_bad([ENV, "n_timesteps"], None, remove=True), ["missing key 'n_timesteps'"]),
+    (_bad([ENV, "n_timesteps"], None, remove=True), ["n_timesteps': missing"]),
     (_bad(["octarm", "algo"], "dqn"), ["unknown algorithm 'dqn'", "'ppo'", "'sac'"]),
     (_bad(["octarm", "eval_freq"], "often"), ["key 'octarm.eval_freq'", "valid integer"]),
     (_bad(["octarm", "evall_freq"], 5), ["'octarm.evall_freq'", "did you mean 'eval_freq'"]),
@@ -116,6 +117,47 @@ def test_a_bad_config_file_names_the_line_and_the_key(tmp_path):
                                          r"\.env_wrapper\.0\.octarm_gym.*residual_scale': "
                                          "residual_scale must be a number > 0, got 0"):
         load_agent_config(tmp_path / "bad.yml")
+
+
+def test_an_sb3_argument_error_names_the_line_and_the_key(tmp_path):
+    text = ("OctArm/ConfigTracking-v0:\n  n_timesteps: 100\n  gamma: .inf\n"
+            "  policy_kwargs: \"dict(net_arch=[8], ortho_init=1)\"\noctarm:\n  algo: ppo\n")
+    (tmp_path / "bad.yml").write_text(text)
+    with pytest.raises(ValueError, match=rf"^{tmp_path}/bad.yml:3: key 'OctArm/ConfigTracking"
+                                         r"-v0\.gamma': must be float, got inf$"):
+        load_agent_config(tmp_path / "bad.yml")
+    (tmp_path / "bad.yml").write_text(text.replace("gamma: .inf", "gamma: 0.9"))
+    with pytest.raises(ValueError, match=rf"^{tmp_path}/bad.yml:4: key 'OctArm/ConfigTracking"
+                                         r"-v0\.policy_kwargs\.ortho_init': must be bool, got 1$"):
+        load_agent_config(tmp_path / "bad.yml")
+    sac = ("OctArm/ConfigTracking-v0:\n  n_timesteps: 100\n  train_freq: [1, hour]\n"
+           "octarm:\n  algo: sac\n")
+    (tmp_path / "bad.yml").write_text(sac)
+    with pytest.raises(ValueError, match=r"bad.yml:3: key 'OctArm/ConfigTracking-v0\.train_freq'"
+                                         r": unit must be 'step' or 'episode', got 'hour'$"):
+        load_agent_config(tmp_path / "bad.yml")
+    (tmp_path / "bad.yml").write_text(sac.replace("[1, hour]", "[4, episode]"))
+    assert load_agent_config(tmp_path / "bad.yml").algo_kwargs()["train_freq"] == (4, "episode")
+
+
+def test_the_hyperparameter_schema_is_the_algorithm_signature():
+    import inspect
+
+    from stable_baselines3 import PPO, SAC
+
+    from octarm_gym.agents.config import hyperparams_schema, policy_kwargs_schema
+
+    for algo, cls in (("ppo", PPO), ("sac", SAC)):
+        keys = set(hyperparams_schema(algo).model_fields)
+        assert {"n_timesteps", "policy_kwargs", "env_wrapper"} <= keys
+        assert set(inspect.signature(cls.__init__).parameters) - keys <= {
+            "self", "policy", "env", "tensorboard_log", "verbose", "seed", "device",
+            "_init_setup_model", "action_noise", "rollout_buffer_class",
+            "replay_buffer_class", "stats_window_size"}
+    assert "noise_type" not in hyperparams_schema("ppo").model_fields
+    assert {"noise_type", "train_freq"} <= set(hyperparams_schema("sac").model_fields)
+    assert {"net_arch", "activation_fn", "log_std_init"} <= set(
+        policy_kwargs_schema("ppo").model_fields)
 
 
 def test_a_config_needs_one_env_block_and_the_octarm_block():
