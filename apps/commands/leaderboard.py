@@ -9,6 +9,9 @@ rows of status ``error``, reported on the console and never ranked as an arm fai
 (e.g. ``results/latest``), replacing its files (:mod:`octarm_gym.apps.run_dirs`). Every
 config, env, policy and path is checked before the first episode; a bad one is a
 :class:`~octarm_gym.apps.errors.UsageError` (one line, exit code 2).
+
+``octarm leaderboard compare RUN_A RUN_B [--out DIR]`` compares two runs instead
+(:mod:`octarm_gym.apps.leaderboard.compare`).
 """
 
 from __future__ import annotations
@@ -63,6 +66,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--policy", dest="user_policies", nargs="+", metavar="MODULE:CALLABLE",
                         help="add your own policies: callable(env, **overrides) -> policy "
                              "(docs/INTERFACES.md)")
+    actions = parser.add_subparsers(dest="leaderboard_action", metavar="{compare}")
+    cmp = actions.add_parser(
+        "compare", help="what changed between two runs (cells beyond their intervals, "
+        "failures gained or lost, cells of one run only)",
+        description="Compare two leaderboard runs: print it, write compare.md and compare.html.")
+    cmp.add_argument("run_a", metavar="RUN_A", help="the earlier run: a run folder or a 'latest'")
+    cmp.add_argument("run_b", metavar="RUN_B", help="the run to check against RUN_A")
+    cmp.add_argument("--out", dest="compare_out", type=Path, metavar="DIR",
+                     help="write compare.md/.html here (default: RUN_B's run folder)")
 
 
 def _remove_old_plots(out: Path) -> None:
@@ -72,8 +84,27 @@ def _remove_old_plots(out: Path) -> None:
             path.unlink()
 
 
+def compare(args: argparse.Namespace, console: Any = None) -> int:
+    """``octarm leaderboard compare RUN_A RUN_B`` (:mod:`octarm_gym.apps.leaderboard.compare`)."""
+    from rich.console import Console
+
+    from octarm_gym.apps.leaderboard import compare as lb_compare
+
+    with user_input():  # a missing run, a file, no leaderboard JSON, a bad --out: one line
+        a, b = lb_compare.load_run(args.run_a), lb_compare.load_run(args.run_b)
+        out = lb_compare.output_dir(args.compare_out, b)
+    result = lb_compare.compare_runs(a, b)
+    paths = lb_compare.write_comparison(out, result)
+    console = console or Console(soft_wrap=True)
+    console.print(lb_compare.markdown(result), markup=False, highlight=False)
+    console.print(f"written: {', '.join(map(str, paths))}", markup=False, highlight=False)
+    return 0
+
+
 def run(args: argparse.Namespace, registry: Any = None, console: Any = None) -> int:
     """Run the leaderboard; ``registry`` (default: the baselines) and ``console`` for tests."""
+    if getattr(args, "leaderboard_action", None) == "compare":
+        return compare(args, console)
     from rich.console import Console
     from rich.markup import escape
 

@@ -278,9 +278,15 @@ def page(out: Path, plan: Plan, rows: Sequence[dict[str, Any]],
     for policy in dict.fromkeys(r.policy for r in results):
         parts.append(policy_view(policy, kinds.get(policy, ""), results, rank_by))
     parts.append(metadata_section(meta))
+    return document("OctArm Gym leaderboard", "".join(parts))
+
+
+def document(title: str, body: str, css: str = "") -> str:
+    """A self-contained page: ``body`` with the inline styles (:data:`CSS` + ``css``) and
+    the table-sorting script."""
     return ('<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">'
-            "<title>OctArm Gym leaderboard</title>"
-            f"<style>{CSS}</style></head><body>{''.join(parts)}"
+            f"<title>{_e(title)}</title>"
+            f"<style>{CSS}{css}</style></head><body>{body}"
             f"<script>{JS}</script></body></html>\n")
 
 
