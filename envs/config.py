@@ -2,24 +2,31 @@
 
 Every env reads ``configs/tasks/common.yaml`` and its task file (the ``yaml`` of its row in
 :mod:`octarm_gym.envs.tasks`); the ``config=`` kwarg (a mapping or a YAML path) and
-the named kwargs override them, in that order. Everything is validated here, at
-construction, with a ``ValueError`` that names the field and the allowed values.
+the named kwargs override them, in that order. The defaults files are the shape of a task's
+config (an override's key they lack is an error); :class:`TaskSettings` is the schema of the
+settings every task shares, each checked by the rule below that the env applies to the named
+kwargs too. A bad key or value of a file is one line naming the file, line and key
+(``configs/tasks/tracking.yaml:3: key 'control_hz': must be a divisor ...``), of a kwarg the
+kwarg (``control_hz must be a divisor ...``).
 """
 
 from __future__ import annotations
 
 import copy
+import functools
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
+from pydantic import AfterValidator, ConfigDict, Field, ValidationInfo, field_validator
 
-from octarm_gym.config import check_positive, load_yaml
+from octarm_gym.config import check_positive
 from octarm_gym.envs.tasks import FAMILIES, TASK_SPECS
 from octarm_gym.model.model_file import load_model_file
 from octarm_gym.model.params import SECTION_FIELDS, PlanarParams, default_params
+from octarm_gym.schema import Lines, Origins, Schema, key_error, read_mapping, unknown_key, validate
 
 TASK_FILES = {s.family: s.yaml for s in TASK_SPECS}  # family -> its defaults (the task table)
 TASKS: tuple[str, ...] = FAMILIES  # the task families (env.unwrapped.task)
@@ -40,20 +47,37 @@ COMMON_KWARGS = ("episode_seconds", "control_hz", "trajectory", "mismatch", "pla
                  "params", "config", "model")
 
 
-def deep_merge(base: dict[str, Any], override: Mapping[str, Any], where: str,
-               free_keys: tuple[str, ...] = ()) -> dict[str, Any]:
-    """``base`` updated recursively by ``override``; unknown keys raise a ValueError.
+def _record(origins: Origins, data: Mapping[str, Any], source: str, lines: Lines | None,
+            path: tuple[str, ...] = ()) -> None:
+    """``source`` (and the line there) as the origin of every key of ``data`` below ``path``."""
+    for key, value in data.items():
+        sub = (*path, str(key))
+        for stale in [k for k in origins if k[:len(sub)] == sub]:
+            del origins[stale]  # a replaced block's old keys
+        origins[sub] = (source, lines.get(sub) if lines else None)
+        if isinstance(value, Mapping):
+            _record(origins, value, source, lines, sub)
 
-    Keys listed in ``free_keys`` hold free-form mappings and are replaced, not merged.
-    """
+
+def deep_merge(base: dict[str, Any], override: Mapping[str, Any], source: str,
+               free_keys: tuple[str, ...] = (), lines: Lines | None = None,
+               origins: Origins | None = None, path: tuple[str, ...] = ()) -> dict[str, Any]:
+    """``base`` updated recursively by ``override`` (from ``source``, its keys' ``lines``);
+    a key ``base`` lacks raises a one-line ValueError. ``origins`` records where each key
+    came from. Keys listed in ``free_keys`` hold free-form mappings and are replaced, not
+    merged."""
     out = copy.deepcopy(base)
+    origins = {} if origins is None else origins
     for key, value in override.items():
+        sub = (*path, str(key))
         if key not in out:
-            raise ValueError(f"{where}: unknown key {key!r}; allowed keys are {sorted(out)}")
+            raise ValueError(key_error(source, lines.get(sub) if lines else None, sub,
+                                       unknown_key(str(key), list(out))))
         if isinstance(out[key], dict) and isinstance(value, Mapping) and key not in free_keys:
-            out[key] = deep_merge(out[key], value, f"{where}.{key}")
+            out[key] = deep_merge(out[key], value, source, (), lines, origins, sub)
         else:
             out[key] = copy.deepcopy(value)
+            _record(origins, {key: value}, source, lines, path)
     return out
 
 
@@ -61,20 +85,29 @@ def load_task_config(task: str, config: Mapping[str, Any] | str | Path | None = 
                      params: Any = None) -> dict[str, Any]:
     """Merged defaults of ``task`` (common + task file), then the ``pneumatic:`` block of a
     model file ``params`` (an identified model: its actuator constants; its
-    ``regulator_gain`` is the rig's, see ``hardware/README.md``), overridden by ``config``."""
+    ``regulator_gain`` is the rig's, see ``hardware/README.md``), overridden by ``config``;
+    validated as :class:`TaskSettings` (errors name the file, line and key)."""
     if task not in TASK_FILES:
         raise ValueError(f"task must be one of {sorted(TASK_FILES)}, got {task!r}")
-    cfg = load_yaml(COMMON_FILE)
-    cfg.update(load_yaml(TASK_FILES[task]))
+    origins: Origins = {}
+    cfg: dict[str, Any] = {}
+    for name in (COMMON_FILE, TASK_FILES[task]):
+        data, lines, task_file = read_mapping(name)
+        _record(origins, data, str(task_file), lines)
+        cfg.update(data)
     if isinstance(params, (str, Path)) and "pneumatic" in cfg:
-        block = load_model_file(params)[1]
-        cfg["pneumatic"].update({k: v for k, v in block.items() if k != "regulator_gain"})
+        block = {k: v for k, v in load_model_file(params)[1].items() if k != "regulator_gain"}
+        cfg["pneumatic"].update(block)
+        _record(origins, block, str(params), None, ("pneumatic",))
     if config is not None:
+        source, lines = "config", None
         if isinstance(config, (str, Path)):
-            config = load_yaml(config)
+            config, lines, path = read_mapping(config)
+            source = str(path)
         if not isinstance(config, Mapping):
             raise ValueError(f"config must be a mapping or a YAML path, got {type(config).__name__}")
-        cfg = deep_merge(cfg, config, "config", free_keys=("mismatch_default",))
+        cfg = deep_merge(cfg, config, source, ("mismatch_default",), lines, origins)
+    validate(TaskSettings, cfg, str(task_file), origins=origins)
     return cfg
 
 
@@ -214,6 +247,80 @@ def check_mismatch(value: Any, default: Mapping[str, Any], n: int, actuation: st
     return out
 
 
+def _rule(name: str, check: Callable[[Any], Any]) -> AfterValidator:
+    """A schema field checked by one of the rules above (the value stays as written); the
+    message without the field's name, which the error line names as the key."""
+
+    def run(value: Any) -> Any:
+        try:
+            check(value)
+        except ValueError as exc:
+            raise ValueError(str(exc).removeprefix(f"{name} ")) from None
+        return value
+
+    return AfterValidator(run)
+
+
+def _positive(name: str) -> AfterValidator:
+    return _rule(name, functools.partial(check_positive, name))
+
+
+def _keys_of(what: str, allowed: tuple[str, ...]) -> Callable[[Mapping[str, Any]], None]:
+    def check(value: Mapping[str, Any]) -> None:
+        for key in value:
+            check_choice(what, key, allowed)
+
+    return check
+
+
+PerDof = dict[str, Annotated[Any, _positive("value")]]
+
+
+class TaskSettings(Schema):
+    """The settings every task shares (``configs/tasks/common.yaml`` and each task file's
+    ``episode_seconds``, ``trajectory``); a task's own keys are its module's to check (an
+    override's unknown key is refused by the merge against the defaults files). The values
+    stay as written: the env reads the merged mapping."""
+
+    model_config = ConfigDict(extra="ignore")
+
+    physics_dt: Annotated[Any, _positive("physics_dt")]
+    """s, the plant's fixed integration step"""
+    control_hz: Any
+    """Hz, the agent's rate; divides 1 / physics_dt"""
+    episode_seconds: Annotated[Any, _positive("episode_seconds")]
+    termination_penalty: Annotated[Any, _rule("termination_penalty",
+                                              lambda v: check_termination_penalty(v, 1))]
+    """``"auto"`` (= max_steps) or a number >= 0"""
+    noise_snr_db: Annotated[Any, _rule("noise_snr_db", check_snr)] = None
+    obs_delay_steps: Annotated[Any, _rule("obs_delay_steps",
+                                          functools.partial(check_int_nonneg, "obs_delay_steps"))]
+    actuation: Annotated[Any, _rule("actuation",
+                                    functools.partial(check_choice, "actuation", allowed=ACTUATIONS))]
+    gravity: bool | list[float] | tuple[float, ...] | None
+    """false, true (hanging) or the vector; its shape is the arm's to check"""
+    gravity_magnitude: Annotated[Any, _positive("gravity_magnitude")]
+    obs_margin: Annotated[float, Field(ge=0, allow_inf_nan=False)]
+    qd_obs_max: PerDof
+    qd_max: PerDof
+    noise_signal_rms: PerDof
+    mismatch_default: Annotated[dict[str, Any], _rule(
+        "mismatch_default", _keys_of("mismatch field", SCALABLE_FIELDS + ACTUATOR_FIELDS))]
+    pneumatic: dict[str, Any]
+    trajectory: str | None = None
+    """the task's list is its env's to check"""
+
+    @field_validator("control_hz")
+    @classmethod
+    def _divides(cls, value: Any, info: ValidationInfo) -> Any:
+        if "physics_dt" in info.data:  # else its own error is reported
+            try:
+                check_control_hz(value, float(info.data["physics_dt"]))
+            except ValueError as exc:
+                raise ValueError(str(exc).removeprefix("control_hz ")) from None
+        return value
+
+
 def per_dof(spec: Mapping[str, float], names: tuple[str, ...], where: str) -> np.ndarray:
     """Expand ``{s: .., k: .., phi: ..}`` to one value per DOF named ``s1, k1, ...`` (the
     spatial ``kx1, ky1`` take the ``k`` entry unless the spec has their own)."""
@@ -230,7 +337,8 @@ def per_dof(spec: Mapping[str, float], names: tuple[str, ...], where: str) -> np
 
 __all__ = [
     "ACTUATIONS", "ACTUATOR_FIELDS", "COMMON_KWARGS", "RENDER_MODES", "SCALABLE_FIELDS", "SECTION_FIELDS",
-    "deep_merge", "load_task_config", "check_unknown_kwargs", "check_choice", "check_positive",
+    "TaskSettings", "deep_merge", "load_task_config", "check_unknown_kwargs", "check_choice",
+    "check_positive",
     "check_control_hz", "check_int_nonneg", "check_snr", "check_gravity",
     "check_nominal_params", "check_plant_scale", "check_mismatch", "per_dof",
 ]

@@ -10,7 +10,8 @@ first pydantic error into one line naming the file, the line and the key::
     configs/leaderboard.yaml:3: key 'episdoes': unknown key; did you mean 'episodes'?
 
 Validators raise ``ValueError`` with the message the user should read; it appears after
-the key as written.
+the key as written. A config merged from several files (defaults, then overrides) names the
+file each key came from: :data:`Origins` maps a key to its file and line.
 """
 
 from __future__ import annotations
@@ -27,11 +28,13 @@ import yaml
 from pydantic import AfterValidator, BaseModel, ConfigDict, GetCoreSchemaHandler, ValidationError
 from pydantic_core import core_schema
 
-__all__ = ["Schema", "Shaped", "one_of", "Lines", "read_yaml", "read_mapping", "validate",
-           "error_line", "load"]
+__all__ = ["Schema", "Shaped", "one_of", "Lines", "Origins", "read_yaml", "read_mapping",
+           "validate", "error_line", "key_error", "unknown_key", "load"]
 
 M = TypeVar("M", bound=BaseModel)
 Lines = dict[tuple[str, ...], int]  # key path (as strings) -> 1-based line of the key
+# key path -> (the file, or the caller, it came from; its line there, None if not a file)
+Origins = dict[tuple[str, ...], tuple[str, int | None]]
 
 
 @dataclass(frozen=True)
@@ -160,13 +163,23 @@ def _data_path(data: Any, loc: tuple[Any, ...]) -> tuple[str, ...]:
     return tuple(out)
 
 
+def unknown_key(key: str, allowed: Collection[str]) -> str:
+    """``unknown key; did you mean 'x'?`` (the nearest allowed key), else the allowed keys."""
+    near = difflib.get_close_matches(key, list(allowed), n=1)
+    hint = f"did you mean {near[0]!r}?" if near else f"allowed keys are {sorted(allowed)}"
+    return f"unknown key; {hint}"
+
+
+def key_error(source: str, line: int | None, path: tuple[str, ...], text: str) -> str:
+    """One error line: ``SOURCE:LINE: key 'a.b': text`` (no line, no key where unknown)."""
+    where = source if line is None else f"{source}:{line}"
+    return f"{where}: key {'.'.join(path)!r}: {text}" if path else f"{where}: {text}"
+
+
 def _message(err: Mapping[str, Any], model: type[BaseModel], path: tuple[str, ...]) -> str:
     kind, msg = err["type"], str(err["msg"])
     if kind == "extra_forbidden":
-        allowed = _keys_at(model, path[:-1])
-        near = difflib.get_close_matches(path[-1], allowed, n=1)
-        hint = f"did you mean {near[0]!r}?" if near else f"allowed keys are {sorted(allowed)}"
-        return f"unknown key; {hint}"
+        return unknown_key(path[-1], _keys_at(model, path[:-1]))
     if kind == "missing":
         return "missing (a required key)"
     for prefix in ("Value error, ", "Assertion failed, "):
@@ -176,9 +189,11 @@ def _message(err: Mapping[str, Any], model: type[BaseModel], path: tuple[str, ..
 
 
 def error_line(exc: ValidationError, model: type[BaseModel], data: Any, source: str,
-               lines: Lines | None = None, prefix: tuple[str, ...] = ()) -> str:
+               lines: Lines | None = None, prefix: tuple[str, ...] = (),
+               origins: Origins | None = None) -> str:
     """The first error of ``exc`` as ``SOURCE:LINE: key 'a.b': message`` (``prefix``: the
-    path of ``data`` inside the file, for a schema that checks one block of it)."""
+    path of ``data`` inside the file, for a schema that checks one block of it; ``origins``:
+    of data merged from several files, the file and line of each key)."""
     errors = exc.errors(include_url=False)
     # a misspelt key is both unknown and missing: the unknown one says what to fix
     err = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
@@ -186,21 +201,22 @@ def error_line(exc: ValidationError, model: type[BaseModel], data: Any, source: 
     full = (*prefix, *path)
     line = lines.get(()) if lines and not full else None
     for n in range(len(full), 0, -1):  # the key, else the nearest enclosing key in the file
+        if origins and full[:n] in origins:
+            source, line = origins[full[:n]]
+            break
         if lines and full[:n] in lines:
             line = lines[full[:n]]
             break
-    where = source if line is None else f"{source}:{line}"
-    text = _message(err, model, path)
-    return f"{where}: key {'.'.join(full)!r}: {text}" if full else f"{where}: {text}"
+    return key_error(source, line, full, _message(err, model, path))
 
 
 def validate(model: type[M], data: Any, source: str, lines: Lines | None = None,
-             prefix: tuple[str, ...] = ()) -> M:
+             prefix: tuple[str, ...] = (), origins: Origins | None = None) -> M:
     """``data`` as a ``model``, else a one-line ValueError (see :func:`error_line`)."""
     try:
         return model.model_validate(data)
     except ValidationError as exc:
-        raise ValueError(error_line(exc, model, data, source, lines, prefix)) from None
+        raise ValueError(error_line(exc, model, data, source, lines, prefix, origins)) from None
 
 
 def read_mapping(path_or_name: str | Path) -> tuple[dict[str, Any], Lines, Path]:

@@ -124,7 +124,7 @@ def test_control_hz_1000_and_episode_length():
     ("OctArm/ConfigTracking-v0", {"plant_scale": {"mass": -1}}, r"plant_scale\['mass'\]"),
     ("OctArm/ConfigTracking-v0", {"gravity": "down"}, r"gravity must be a bool or a pair"),
     ("OctArm/ConfigTracking-v0", {"config": {"reward": {"colour": 1}}},
-     r"config.reward: unknown key 'colour'"),
+     r"config: key 'reward.colour': unknown key; allowed keys are \['action_weight'"),
     ("OctArm/Teleop-v0", {"master_model": "magic"}, r"master_model must be one of"),
     ("OctArm/ConfigTracking-v0", {"render_mode": "ascii"}, r"render_mode must be one of"),
 ])

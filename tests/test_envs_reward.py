@@ -118,7 +118,8 @@ def test_a_failed_episode_scores_below_any_episode_that_lasts() -> None:
 def test_termination_penalty_is_configurable_and_validated() -> None:
     env = gym.make("OctArm/ConfigTracking-v0", config={"termination_penalty": 10.0})
     assert env.unwrapped.termination_penalty == 10.0
-    with pytest.raises(ValueError, match="termination_penalty must be 'auto' or a number >= 0"):
+    with pytest.raises(ValueError, match="^config: key 'termination_penalty': must be 'auto' or "
+                                         "a number >= 0, got -1$"):
         gym.make("OctArm/ConfigTracking-v0", config={"termination_penalty": -1})
     with pytest.raises(ValueError, match="termination_penalty"):
         gym.make("OctArm/ConfigTracking-v0", config={"termination_penalty": "big"})
