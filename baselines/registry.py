@@ -87,11 +87,10 @@ def baseline_config(name: str) -> dict[str, Any]:
     if parent == name:
         raise ValueError(f"configs/baselines/{name}.yaml extends itself")
     base = baseline_config(parent)
-    allowed = set(base) | set(baseline_keywords(name))
-    unknown = sorted(set(data) - allowed)
+    unknown, allowed = _unknown_keys(name, base, data)
     if unknown:
         raise ValueError(f"configs/baselines/{name}.yaml: unknown key(s) {unknown} for "
-                         f"{parent!r}; allowed keys are {sorted(allowed)}")
+                         f"{parent!r}; allowed keys are {allowed}")
     base.update(data)
     return base
 
@@ -110,6 +109,13 @@ def baseline_keywords(name: str) -> tuple[str, ...]:
     return tuple(k for k, p in params.items() if k != "env" and p.kind in kinds)
 
 
+def _unknown_keys(name: str, config: dict[str, Any], keys: Any) -> tuple[list[str], list[str]]:
+    """The ``keys`` that are neither in ``config`` nor keywords of the class of ``name``, and
+    the allowed keys (both sorted)."""
+    allowed = set(config) | set(baseline_keywords(name))
+    return sorted(set(keys) - allowed), sorted(allowed)
+
+
 def make_baseline(name: str, env: TaskEnv, **overrides: Any) -> Policy:
     """A policy ``name`` for ``env``, with its YAML defaults updated by ``overrides``.
 
@@ -117,11 +123,10 @@ def make_baseline(name: str, env: TaskEnv, **overrides: Any) -> Policy:
     for an unknown override, and the tasks of ``name`` when the env's task is not one.
     """
     config = baseline_config(name)
-    allowed = set(config) | set(baseline_keywords(name))
-    unknown = sorted(set(overrides) - allowed)
+    unknown, allowed = _unknown_keys(name, config, overrides)
     if unknown:
         raise ValueError(f"baseline {name!r}: unknown override(s) {unknown}; allowed keys "
-                         f"are {sorted(allowed)}")
+                         f"are {allowed}")
     task = getattr(getattr(env, "unwrapped", env), "task", None)
     tasks = baseline_tasks(name)
     if task not in tasks:

@@ -119,25 +119,32 @@ def test_a_bad_config_file_names_the_line_and_the_key(tmp_path):
         load_agent_config(tmp_path / "bad.yml")
 
 
-def test_an_sb3_argument_error_names_the_line_and_the_key(tmp_path):
-    text = ("OctArm/ConfigTracking-v0:\n  n_timesteps: 100\n  gamma: .inf\n"
-            "  policy_kwargs: \"dict(net_arch=[8], ortho_init=1)\"\noctarm:\n  algo: ppo\n")
-    (tmp_path / "bad.yml").write_text(text)
-    with pytest.raises(ValueError, match=rf"^{tmp_path}/bad.yml:3: key 'OctArm/ConfigTracking"
-                                         r"-v0\.gamma': must be float, got inf$"):
-        load_agent_config(tmp_path / "bad.yml")
-    (tmp_path / "bad.yml").write_text(text.replace("gamma: .inf", "gamma: 0.9"))
-    with pytest.raises(ValueError, match=rf"^{tmp_path}/bad.yml:4: key 'OctArm/ConfigTracking"
-                                         r"-v0\.policy_kwargs\.ortho_init': must be bool, got 1$"):
-        load_agent_config(tmp_path / "bad.yml")
-    sac = ("OctArm/ConfigTracking-v0:\n  n_timesteps: 100\n  train_freq: [1, hour]\n"
-           "octarm:\n  algo: sac\n")
-    (tmp_path / "bad.yml").write_text(sac)
-    with pytest.raises(ValueError, match=r"bad.yml:3: key 'OctArm/ConfigTracking-v0\.train_freq'"
-                                         r": unit must be 'step' or 'episode', got 'hour'$"):
-        load_agent_config(tmp_path / "bad.yml")
-    (tmp_path / "bad.yml").write_text(sac.replace("[1, hour]", "[4, episode]"))
-    assert load_agent_config(tmp_path / "bad.yml").algo_kwargs()["train_freq"] == (4, "episode")
+PPO_TEXT = ("OctArm/ConfigTracking-v0:\n  n_timesteps: 100\n  gamma: 0.9\n"
+            "  policy_kwargs: \"dict(net_arch=[8])\"\noctarm:\n  algo: ppo\n")
+SAC_TEXT = ("OctArm/ConfigTracking-v0:\n  n_timesteps: 100\n  train_freq: [4, episode]\n"
+            "octarm:\n  algo: sac\n")
+
+
+@pytest.mark.parametrize(("text", "old", "new", "error"), [
+    (PPO_TEXT, "gamma: 0.9", "gamma: .inf", r"3: key 'OctArm/ConfigTracking-v0\.gamma': must be "
+                                              "float, got inf"),
+    (PPO_TEXT, "[8])", "[8], ortho_init=1)", r"4: key 'OctArm/ConfigTracking-v0\.policy_kwargs"
+                                             r"\.ortho_init': must be bool, got 1"),
+    (SAC_TEXT, "episode", "hour", r"3: key 'OctArm/ConfigTracking-v0\.train_freq': unit must be "
+                                  "'step' or 'episode', got 'hour'"),
+], ids=["gamma", "policy_kwargs", "train_freq"])
+def test_an_sb3_argument_error_names_the_line_and_the_key(tmp_path, text, old, new, error):
+    path = tmp_path / "bad.yml"
+    path.write_text(text)
+    load_agent_config(path)  # valid as written
+    path.write_text(text.replace(old, new))
+    with pytest.raises(ValueError, match=rf"^{path}:{error}$"):
+        load_agent_config(path)
+
+
+def test_train_freq_pairs_reach_sb3_as_tuples(tmp_path):
+    (tmp_path / "sac.yml").write_text(SAC_TEXT)
+    assert load_agent_config(tmp_path / "sac.yml").algo_kwargs()["train_freq"] == (4, "episode")
 
 
 def test_the_hyperparameter_schema_is_the_algorithm_signature():
