@@ -5,9 +5,9 @@
 model of each row (the nominal one, scaled by ``plant_scale``, or drawn per episode within
 the ``mismatch`` ranges), the pneumatic actuation (regulator lag and extensor forces,
 :class:`~octarm_gym.model.actuation.PneumaticActuation`) and the integration of one control
-period (:meth:`PlanarPCC.step`, zero-order hold; pneumatic: one compiled call of
-:class:`~octarm_gym.model.pneumatic_step.PneumaticPeriod` for the lag, the allocation and the
-integration). It writes the true state ``q, qd`` that the
+period (zero-order hold: one compiled call of
+:class:`~octarm_gym.model.control_period.ControlPeriod`, with the pneumatic lag and allocation
+inside it; :meth:`PlanarPCC.step` from Python for the other plants). It writes the true state ``q, qd`` that the
 task side then evaluates; on the rig the measured state takes its place and no plant runs.
 """
 
@@ -22,15 +22,16 @@ from octarm_gym.envs.task_side import dof_names
 from octarm_gym.model.actuation import PneumaticActuation, PneumaticParams
 from octarm_gym.model.dynamics import STATUS_DEGENERATE, STATUS_REASONS, PlanarPCC
 from octarm_gym.model.params import PlanarParams
-from octarm_gym.model.pneumatic_step import PneumaticPeriod, supports
+from octarm_gym.model.control_period import ControlPeriod, supports
 
 
 class PlantSide:
     """Model(s), mismatch, actuation and integration of the ``B`` rows (a mixin of TaskCore).
 
     Sets ``kinematic``, ``q_names``, ``nominal_model``, the limits ``q_min, q_max, qd_max``,
-    ``action_scale``, ``pneumatic`` (or None), ``pneumatic_period`` (the compiled control
-    period, or None: :meth:`_pneumatic_reference`), ``pressure`` and the state ``q, qd``.
+    ``action_scale``, ``pneumatic`` (or None), ``pressure``, the state ``q, qd`` and
+    ``control_period`` (the compiled control period of closed-form PCC plants, or None: the
+    plants' ``step`` from Python, :meth:`_plant_step` and :meth:`_pneumatic_reference`).
     """
 
     B: int
@@ -43,7 +44,7 @@ class PlantSide:
     actuation: str
     physics_dt: float
     n_substeps: int
-    pneumatic_period: PneumaticPeriod | None = None
+    control_period: ControlPeriod | None = None
 
     def _setup_dynamic_planar(self) -> None:
         """Plant(s), actuation and limits of the planar 3-section arm (dynamic tasks)."""
@@ -61,12 +62,12 @@ class PlantSide:
             self.pneumatic = PneumaticActuation(
                 PneumaticParams.from_dict(self.config["pneumatic"], p.n_sections), p.tau_max)
             self.pressure = np.full((self.B, p.n_sections, 3), self.pneumatic.params.p_bias)
-            template = self._shared_plant or self._make_model(self._plant_base)
-            self.pneumatic_period = PneumaticPeriod(
-                self.pneumatic, template, self.B, per_row=self._shared_plant is None
-            ) if supports(template) else None
         else:
             self.pneumatic = None
+        template = (self._shared_plant if self._shared_plant is not None
+                    else self._make_model(self._plant_base))
+        self.control_period = ControlPeriod(template, self.B, self._shared_plant is None,
+                                            self.pneumatic) if supports(template) else None
         self.q = np.tile(p.q_rest, (self.B, 1))
         self.qd = np.zeros((self.B, p.n_dof))
 
@@ -107,8 +108,8 @@ class PlantSide:
             return
         factors = self._draw_factors(b, rng)
         self._plants[b] = self._make_model(self._plant_base.scaled(**factors))
-        if self.pneumatic_period is not None:
-            self.pneumatic_period.set_plant(b, self._plants[b])
+        if self.control_period is not None:
+            self.control_period.set_plant(b, self._plants[b])
 
     def _plant_step(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, n_steps: int,
                     rows: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -134,16 +135,19 @@ class PlantSide:
     def _physics(self, cmd: np.ndarray, active: np.ndarray | None
                  ) -> tuple[np.ndarray, np.ndarray]:
         """Apply the physical command for one control period: ``(applied, status)``."""
+        if self.control_period is not None:  # state and pressures advance in place
+            if self.pneumatic is None:
+                return self.control_period.run(self.q, self.qd, cmd, self.physics_dt,
+                                               self.n_substeps, active)
+            lag = self.actuator_factors.get("time_constant")
+            return self.control_period.run(
+                self.q, self.qd, cmd, self.physics_dt, self.n_substeps, active, self.pressure,
+                self.actuator_factors.get("force_gain"),
+                None if lag is None else self.pneumatic.params.time_constant * lag[:, :, None])
         if self.pneumatic is None:
             rows = None if active is None else np.flatnonzero(active)
             q, qd, status = self._plant_step(self.q, self.qd, cmd, self.n_substeps, rows)
             applied = cmd
-        elif self.pneumatic_period is not None:  # state and pressures advance in place
-            lag = self.actuator_factors.get("time_constant")
-            return self.pneumatic_period.run(
-                self.q, self.qd, self.pressure, cmd, self.physics_dt, self.n_substeps, active,
-                self.actuator_factors.get("force_gain"),
-                None if lag is None else self.pneumatic.params.time_constant * lag[:, :, None])
         else:
             q, qd, applied, status = self._pneumatic_reference(cmd, active)
         if active is None:

@@ -1,6 +1,7 @@
-"""The compiled pneumatic control period (``octarm_gym.model.pneumatic_step``) against the
-Python reference it replaced (``PlantSide._pneumatic_reference``: the allocation, the lag and
-one ``PlanarPCC.step`` per physics step from Python), side by side on random episodes."""
+"""The compiled control period (``octarm_gym.model.control_period``) against the Python paths
+it replaced, side by side on random episodes: pneumatic, ``PlantSide._pneumatic_reference``
+(the allocation, the lag and one ``PlanarPCC.step`` per physics step from Python); torque,
+``PlanarPCC.step`` of the plant(s) from Python."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import pytest
 import octarm_gym  # noqa: F401
 from octarm_gym.model.actuation import PneumaticActuation, PneumaticParams
 from octarm_gym.model.dynamics import STATUS_DEGENERATE, STATUS_NONFINITE, PlanarPCC
-from octarm_gym.model.pneumatic_step import PneumaticPeriod, supports
+from octarm_gym.model.control_period import ControlPeriod, supports
 from octarm_gym.envs.config import load_task_config
 
 TOL = 1e-12
@@ -19,12 +20,12 @@ MISMATCH = {"time_constant": [0.5, 2.0], "force_gain": [0.6, 1.5], "mass": [0.8,
             "kb": [0.8, 1.2]}
 
 
-def _pair(env_id: str, num_envs: int, **kwargs):
+def _pair(env_id: str, num_envs: int, actuation: str = "pneumatic", **kwargs):
     """The same vector env twice: compiled period, and the Python reference."""
     envs = [gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point",
-                         actuation="pneumatic", **kwargs) for _ in range(2)]
-    assert envs[0].unwrapped.core.pneumatic_period is not None
-    envs[1].unwrapped.core.pneumatic_period = None  # -> PlantSide._pneumatic_reference
+                         actuation=actuation, **kwargs) for _ in range(2)]
+    assert envs[0].unwrapped.core.control_period is not None
+    envs[1].unwrapped.core.control_period = None  # -> the Python path
     return envs
 
 
@@ -46,7 +47,8 @@ def _run_side_by_side(envs, n_steps: int, seed: int, scale: float = 1.0) -> int:
         c0, c1 = (env.unwrapped.core for env in envs)
         for x0, x1 in ((c0.q, c1.q), (c0.qd, c1.qd), (o0, o1), (r0, r1), (i0["tau"], i1["tau"])):
             assert _close(x0, x1)
-        assert _close(c0.pressure / 1e5, c1.pressure / 1e5)
+        if c0.pneumatic is not None:
+            assert _close(c0.pressure / 1e5, c1.pressure / 1e5)
         assert np.array_equal(te0, te1) and np.array_equal(tr0, tr1)
         assert list(i0["termination_reason"]) == list(i1["termination_reason"])
         ends += int(np.sum(te0 | tr0))
@@ -66,21 +68,30 @@ def test_mismatched_plants_and_actuator_factors_match_the_python_reference():
     assert _run_side_by_side(envs, 80, 3) >= 4
 
 
+@pytest.mark.parametrize("kwargs", [{}, {"mismatch": True}], ids=["shared", "mismatch"])
+def test_the_torque_period_matches_planarpcc_step(kwargs):
+    envs = _pair("OctArm/ConfigTracking-v0", 3, "torque", trajectory="sines",
+                 episode_seconds=0.3, **kwargs)
+    assert _run_side_by_side(envs, 80, 2) >= 3
+
+
 @pytest.mark.parametrize("env_id,kwargs", [("OctArm/Teleop-v0", {}),
                                            ("OctArm/SelfMotion-v0", {"level": "dynamic"})])
 def test_the_other_planar_pneumatic_tasks_match_the_python_reference(env_id, kwargs):
     _run_side_by_side(_pair(env_id, 2, episode_seconds=0.3, **kwargs), 40, 5, scale=0.5)
 
 
-def test_the_threaded_period_matches_the_python_reference():
+@pytest.mark.parametrize("actuation", ["pneumatic", "torque"])
+def test_the_threaded_period_matches_the_python_reference(actuation):
     # 256 rows x 10 substeps: the period runs on all numba threads (if there are several)
-    envs = _pair("OctArm/ConfigTracking-v0", 256, trajectory="sines")
+    envs = _pair("OctArm/ConfigTracking-v0", 256, actuation, trajectory="sines")
     _run_side_by_side(envs, 4, 7)
 
 
-def test_a_pneumatic_step_calls_no_python_plant_step(monkeypatch):
+@pytest.mark.parametrize("actuation", ["pneumatic", "torque"])
+def test_a_step_calls_no_python_plant_step(monkeypatch, actuation):
     """The whole control period is one compiled call: no PlanarPCC.step from Python."""
-    env = gym.make("OctArm/ConfigTracking-v0", actuation="pneumatic")
+    env = gym.make("OctArm/ConfigTracking-v0", actuation=actuation)
     env.reset(seed=0)
 
     def fail(*args, **kwargs):
@@ -93,7 +104,7 @@ def test_a_pneumatic_step_calls_no_python_plant_step(monkeypatch):
 def test_the_appendix_d_plant_keeps_the_python_reference():
     env = gym.make("OctArm/ConfigTracking-v0", actuation="pneumatic", model="appendix_d",
                    trajectory="thesis_sim")
-    assert env.unwrapped.core.pneumatic_period is None
+    assert env.unwrapped.core.control_period is None
     env.reset(seed=0)
     _, _, _, _, info = env.step(np.full(6, 0.2, np.float32))
     assert np.all(np.isfinite(info["pressure"]))
@@ -120,8 +131,8 @@ def test_the_kernel_flags_and_freezes_bad_rows_as_the_reference():
     ref = act.substeps(lambda q, qd, t: arm.step(q, qd, t, 1e-3, 1), q, qd, p, p_cmd, 1e-3,
                        10, lag)
     Q, QD, P = q.copy(), qd.copy(), p.copy()
-    applied, status = PneumaticPeriod(act, arm, B).run(Q, QD, P, tau, 1e-3, 10, gain=gain,
-                                                       time_constant=lag)
+    applied, status = ControlPeriod(arm, B, act=act).run(Q, QD, tau, 1e-3, 10, pressure=P,
+                                                         gain=gain, time_constant=lag)
     assert status.tolist() == ref[4].tolist()
     assert status[1] == STATUS_NONFINITE and status[2] == STATUS_DEGENERATE
     assert not np.any(status[[0, 3, 4]])
