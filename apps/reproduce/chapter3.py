@@ -33,12 +33,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import NonNegativeInt, PositiveFloat, PositiveInt
+from pydantic import PositiveFloat
 
 from octarm_gym.apps.reproduce.common import (
     PLANAR_DOF_LABELS,
     PLANAR_ERROR_UNITS,
     PLANAR_FORCE_UNITS,
+    StudyBase,
     new_figure,
     plot_dof_grid,
     save_figure,
@@ -89,12 +90,9 @@ class Controller(Schema):
     overrides: dict[str, Any] = {}
 
 
-class Study(Schema):
+class Study(StudyBase):
     """``configs/reproduce/chapter3.yaml`` (the file's comments say what each key is)."""
 
-    env_id: str
-    control_hz: PositiveInt
-    seed: NonNegativeInt
     final_window: PositiveFloat
     mismatch_plant_scale: dict[str, PositiveFloat]
     scenarios: dict[str, Scenario]

@@ -30,9 +30,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import NonNegativeInt, PositiveFloat, PositiveInt, field_validator, model_validator
+from pydantic import PositiveFloat, field_validator, model_validator
 
-from octarm_gym.apps.reproduce.common import new_figure, save_figure
+from octarm_gym.apps.reproduce.common import StudyBase, new_figure, save_figure
 from octarm_gym.evaluation.rollout import Rollout, rollout
 from octarm_gym.schema import Schema, load
 
@@ -71,12 +71,9 @@ class Case(Schema):
         return self
 
 
-class Study(Schema):
+class Study(StudyBase):
     """``configs/reproduce/chapter4.yaml`` (the file's comments say what each key is)."""
 
-    env_id: str
-    control_hz: PositiveInt
-    seed: NonNegativeInt
     goal_distance: list[float]
     snapshots: int
     """time-lapse panels: 6, the thesis's 2 x 3 grid"""

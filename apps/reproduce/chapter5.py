@@ -30,10 +30,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import NonNegativeInt, PositiveFloat, PositiveInt, ValidationInfo, field_validator
+from pydantic import PositiveFloat, ValidationInfo, field_validator
 
 from octarm_gym.apps.reproduce.common import (
     PLANAR_FORCE_UNITS,
+    StudyBase,
     new_figure,
     plot_dof_grid,
     save_figure,
@@ -60,13 +61,10 @@ class Run(Schema):
     quick_seconds: PositiveFloat
 
 
-class Study(Schema):
+class Study(StudyBase):
     """``configs/reproduce/chapter5.yaml`` (the file's comments say what each key is)."""
 
-    env_id: str
     trajectory: str
-    control_hz: PositiveInt
-    seed: NonNegativeInt
     baseline: str
     final_window: PositiveFloat
     runs: dict[str, Run]

@@ -33,19 +33,20 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import NonNegativeInt, PositiveFloat, PositiveInt, model_validator
+from pydantic import NonNegativeInt, PositiveFloat, model_validator
 
 from octarm_gym.apps.reproduce.chapter3 import Controller
 from octarm_gym.apps.reproduce.common import (
     PLANAR_DOF_LABELS,
     PLANAR_ERROR_UNITS,
+    StudyBase,
     new_figure,
     plot_dof_grid,
     save_figure,
 )
 from octarm_gym.config import load_yaml
 from octarm_gym.evaluation.rollout import Rollout, rollout
-from octarm_gym.schema import Schema, load
+from octarm_gym.schema import load
 
 log = logging.getLogger(__name__)
 
@@ -63,13 +64,10 @@ __all__ = ["run", "load_study", "count_episodes", "run_controller", "section_num
            "verdicts", "CLAIMS", "SECTIONS"]
 
 
-class Study(Schema):
+class Study(StudyBase):
     """``configs/reproduce/experiment3.yaml`` (the file's comments say what each key is)."""
 
-    env_id: str
     trajectory: str
-    control_hz: PositiveInt
-    seed: NonNegativeInt
     hidden_seed: NonNegativeInt
     seconds: PositiveFloat
     quick_seconds: PositiveFloat
