@@ -14,12 +14,13 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
-from pydantic import AfterValidator, Field, PositiveInt, model_validator
+from pydantic import AfterValidator, Field, PositiveInt, create_model, model_validator
 
 from octarm_gym.config import config_path
 from octarm_gym.hardware.auth import AuthConfig, auth_config
 from octarm_gym.hardware.protocol import N_CHANNELS
-from octarm_gym.schema import Lines, Schema, read_yaml, validate
+from octarm_gym.model.model_file import PNEUMATIC_KEYS
+from octarm_gym.schema import Lines, Schema, Shaped, read_yaml, validate
 
 DEFAULT_CALIBRATION = "octarm"
 _SECTIONS = N_CHANNELS // 3
@@ -243,14 +244,11 @@ class _LimitsBlock(Schema):
         return self
 
 
-class _PneumaticBlock(Schema):
-    """The rig's actuator constants over the task's ``pneumatic`` block (each optional)."""
-
-    radius: Any = None
-    area: Any = None
-    p_max: Any = None
-    p_bias: Any = None
-    time_constant: Any = None
+# the rig's actuator constants over the task's ``pneumatic`` block (each optional): a model
+# file's keys but its regulator_gain (the calibration has its regulators' own gains)
+ACTUATOR_KEYS = tuple(k for k in PNEUMATIC_KEYS if k != "regulator_gain")
+_PneumaticBlock = create_model("_PneumaticBlock", __base__=Schema,
+                               **{k: (Any, None) for k in ACTUATOR_KEYS})
 
 
 class _QuanserBlock(Schema):
@@ -263,7 +261,7 @@ class CalibrationFile(Schema):
     """A calibration file (``configs/hardware/<name>.yaml``; its comments say what each
     entry is)."""
 
-    pneumatic: _PneumaticBlock | None
+    pneumatic: Annotated[dict[str, Any] | None, Shaped(_PneumaticBlock)]
     regulators: _RegulatorsBlock
     encoders: _EncodersBlock
     sensing: Sensing

@@ -178,3 +178,15 @@ def test_a_calibration_file_error_names_the_file_line_and_key(tmp_path):
                                          r"'sensing.velocity_filter_order': Input should be "
                                          r"greater than 0, got 0$"):
         load_calibration(tmp_path / "rig.yaml")
+
+
+def test_the_calibrations_pneumatic_block_takes_the_tasks_actuator_keys():
+    from octarm_gym.hardware.calibration import ACTUATOR_KEYS
+
+    assert ACTUATOR_KEYS == tuple(PNEU)  # one list: the model file's, its regulator gain aside
+    data = load_yaml("hardware/octarm.yaml")
+    for key in PNEU:
+        assert calibration_from_dict({**data, "pneumatic": {key: PNEU[key]}}).pneumatic == {
+            key: PNEU[key]}
+    with pytest.raises(ValueError, match=r"key 'pneumatic.regulator_gain': unknown key"):
+        calibration_from_dict({**data, "pneumatic": {"regulator_gain": 1.0}})
