@@ -44,13 +44,19 @@ def _sb3_actions(sb3, obs):
     return raw
 
 
-def test_onnx_actions_equal_the_sb3_deterministic_actions(run):
+def _exported(run, fmt: str):
+    """The run exported as ``fmt``: the file, the task's env, the run's SB3 policy and
+    observations around its normalization statistics."""
     run_dir, cfg = run
-    path = export_policy(run_dir, "onnx")
     env = gym.make(cfg.env_id, **cfg.env_kwargs)
     sb3 = load_run_policy(run_dir, env)
+    return export_policy(run_dir, fmt), env, sb3, _observations(env, sb3)
+
+
+def test_onnx_actions_equal_the_sb3_deterministic_actions(run):
+    cfg = run[1]
+    path, env, sb3, obs = _exported(run, "onnx")
     onnx = OnnxPolicy(path, env)
-    obs = _observations(env, sb3)
     raw = _sb3_actions(sb3, obs)
     if sb3.residual is not None:
         raw = sb3.residual.combine(raw, sb3.residual.base_action(obs))
@@ -68,11 +74,7 @@ def test_onnx_actions_equal_the_sb3_deterministic_actions(run):
 def test_torchscript_actions_equal_the_sb3_deterministic_actions(run):
     import torch
 
-    run_dir, cfg = run
-    path = export_policy(run_dir, "torchscript")
-    env = gym.make(cfg.env_id, **cfg.env_kwargs)
-    sb3 = load_run_policy(run_dir, env)
-    obs = _observations(env, sb3)
+    path, env, sb3, obs = _exported(run, "torchscript")
     got = torch.jit.load(str(path))(torch.as_tensor(obs)).numpy()
     assert np.max(np.abs(got - _sb3_actions(sb3, obs))) <= 1e-5
 
