@@ -42,6 +42,8 @@ REGISTRY: dict[str, tuple[str, tuple[str, ...]]] = {
     "sliding_mode_boundary_layer_lag_comp": (
         "octarm_gym.baselines.sliding_mode:SlidingModeController",
         ("tracking", "spatial_tracking")),
+    # nonlinear MPC on the nominal model (CasADi + IPOPT), the planar arm only
+    "mpc": ("octarm_gym.baselines.mpc:NonlinearMPC", ("tracking",)),
     "teleop_feedback_linearization": ("octarm_gym.baselines.teleop:TeleopFeedbackLinearization",
                                       ("teleop",)),
     "resolved_rate_self_motion": ("octarm_gym.baselines.self_motion:ResolvedRateSelfMotion",
