@@ -138,8 +138,8 @@ class TaskCore(PlantSide, TaskSide):
         keep their state and draw no random numbers): the plant's control period, then the
         task's :meth:`~TaskSide.evaluate`. Returns batched
         ``(obs, reward, terminated, truncated, info)``."""
-        a = self.clip_action(action)[0]
-        cmd = a * self._scale_b
+        clip = self.clip_action(action)
+        cmd = clip[0] * self._scale_b
         applied, status = self._physics(cmd, active)
         if active is None:
             self.t += self.control_dt
@@ -147,7 +147,7 @@ class TaskCore(PlantSide, TaskSide):
         else:
             self.t[active] += self.control_dt
             self.steps[active] += 1
-        return self.evaluate(action, applied, cmd, status, active)
+        return self.evaluate(action, applied, cmd, status, active, clip=clip)
 
     # ------------------------------------------------------------------ introspection
     @property

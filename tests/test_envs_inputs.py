@@ -72,22 +72,34 @@ def test_wrong_shape_action_names_the_expected_shape():
 
 
 # ---------------------------------------------------------------- autoreset
-def test_autoreset_does_not_integrate_the_waiting_sub_envs():
+@pytest.mark.parametrize("compiled", [True, False], ids=["control_period", "python"])
+def test_autoreset_does_not_integrate_the_waiting_sub_envs(compiled):
     venv = gym.make_vec(TRACKING, num_envs=3, vectorization_mode="vector_entry_point")
     venv.reset(seed=0)
     core = venv.unwrapped._core
     assert core._shared_plant is not None  # the shared-plant path (no mismatch)
+    if not compiled:
+        core.control_period = None  # PlanarPCC.step from Python
     core.q[1] = core.q_max + 0.05  # outside the limits: sub-env 1 terminates on this step
     _, _, terminated, _, _ = venv.step(np.zeros((3, 6)))
     assert terminated.tolist() == [False, True, False]
     rows_integrated = []
-    step = core._shared_plant.step
+    if compiled:  # the rows the compiled period advances
+        run = core.control_period.run
 
-    def spy(q, qd, tau, *args, **kwargs):
-        rows_integrated.append(np.shape(q)[0])
-        return step(q, qd, tau, *args, **kwargs)
+        def spy(q, qd, tau, dt, n_steps, active=None, *args):
+            rows_integrated.append(len(q) if active is None else int(np.count_nonzero(active)))
+            return run(q, qd, tau, dt, n_steps, active, *args)
 
-    core._shared_plant.step = spy
+        core.control_period.run = spy
+    else:
+        step = core._shared_plant.step
+
+        def spy(q, qd, tau, *args, **kwargs):
+            rows_integrated.append(np.shape(q)[0])
+            return step(q, qd, tau, *args, **kwargs)
+
+        core._shared_plant.step = spy
     obs, reward, terminated, truncated, _ = venv.step(np.full((3, 6), 0.2))
     assert rows_integrated == [2]  # sub-env 1 waits for its reset: not integrated
     assert reward[1] == 0.0 and not terminated[1] and not truncated[1]

@@ -141,3 +141,26 @@ def test_the_kernel_flags_and_freezes_bad_rows_as_the_reference():
         ok = ~np.isnan(want)
         assert _close(got[ok], want[ok])
     assert np.array_equal(Q[1], q[1], equal_nan=True)  # the non-finite row is not advanced
+
+
+@pytest.mark.parametrize("pneumatic", [True, False], ids=["pneumatic", "torque"])
+def test_rows_left_out_are_not_advanced(pneumatic):
+    arm = PlanarPCC()
+    params = PneumaticParams.from_dict(load_task_config("tracking")["pneumatic"], 3)
+    act = PneumaticActuation(params, arm.params.tau_max) if pneumatic else None
+    B = 4
+    q = np.tile(arm.params.q_rest, (B, 1))
+    q[2, 1] = np.inf  # a waiting row may hold anything: not flagged, not touched
+    qd = np.full((B, 6), 0.1)
+    p = np.full((B, 3, 3), 2e5)
+    tau = np.full((B, 6), 0.5) * arm.params.tau_max
+    Q, QD, P = q.copy(), qd.copy(), p.copy()
+    active = np.array([True, False, False, True])
+    _, status = ControlPeriod(arm, B, act=act).run(Q, QD, tau, 1e-3, 10, active,
+                                                   P if pneumatic else None)
+    assert status.tolist() == [0, 0, 0, 0]
+    for got, start in ((Q, q), (QD, qd), (P, p)):
+        assert np.array_equal(got[1:3], start[1:3])
+    assert not np.array_equal(Q[[0, 3]], q[[0, 3]]) and np.array_equal(Q[0], Q[3])
+    if pneumatic:
+        assert not np.array_equal(P[[0, 3]], p[[0, 3]])
