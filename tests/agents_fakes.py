@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -34,6 +35,16 @@ def tiny_config(task: str = "tracking", algo: str = "ppo", steps: int = 1024,
         hp["env_wrapper"] = copy.deepcopy(RESIDUAL)
     block = {"algo": algo, "eval_freq": 0, "checkpoint_freq": 512, "tensorboard": False, **run}
     return parse_agent_config({env_id: hp, "octarm": block}, name=f"{algo}_{task}")
+
+
+def write_evaluated_config(folder: Path, steps: int) -> Path:
+    """``folder/tiny.yml``: a tiny PPO config of ``steps`` env steps, evaluated once at the
+    end on one 0.2 s episode of the leaderboard's ``tracking_sines``."""
+    cfg = tiny_config("tracking", "ppo", steps=steps, eval_freq=steps, eval_episodes=1,
+                      eval_task="tracking_sines", eval_episode_seconds=0.2)
+    path = folder / "tiny.yml"
+    path.write_text(cfg.to_yaml())
+    return path
 
 
 class HalfZero:

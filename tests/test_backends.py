@@ -8,7 +8,7 @@ from __future__ import annotations
 import sys
 
 import pytest
-from agents_fakes import tiny_config
+from agents_fakes import tiny_config, write_evaluated_config
 
 from octarm_gym.apps import cli
 from octarm_gym.apps.backends import RAY_INSTALL, ProcessBackend
@@ -25,9 +25,7 @@ def setup(tmp_path, monkeypatch):
 
     monkeypatch.setattr(agents_train, "train", no_work)
     monkeypatch.setattr(runner, "run_episodes", no_work)
-    cfg = tiny_config("tracking", "ppo", steps=256, eval_freq=256, eval_episodes=1,
-                      eval_task="tracking_sines", eval_episode_seconds=0.2)
-    (tmp_path / "tiny.yml").write_text(cfg.to_yaml())
+    write_evaluated_config(tmp_path, 256)
     (tmp_path / "noeval.yml").write_text(tiny_config("tracking", "ppo", steps=256).to_yaml())
     (tmp_path / "space.yml").write_text("learning_rate: {type: float, low: 1.0e-4, high: 1.0e-3}\n")
     (tmp_path / "badkey.yml").write_text("no_such_key: {type: float, low: 0.1, high: 0.2}\n")

@@ -98,11 +98,9 @@ def test_a_raising_job_and_a_killed_worker_fail_their_episodes_and_the_run_goes_
 
 def test_a_tiny_tuning_on_ray_tune_picks_the_trials_the_process_backend_picks(local_ray,
                                                                              tmp_path):
-    from agents_fakes import tiny_config
+    from agents_fakes import write_evaluated_config
 
-    cfg = tiny_config("tracking", "ppo", steps=256, eval_freq=256, eval_episodes=1,
-                      eval_task="tracking_sines", eval_episode_seconds=0.2)
-    (tmp_path / "tiny.yml").write_text(cfg.to_yaml())
+    write_evaluated_config(tmp_path, 256)
     (tmp_path / "space.yml").write_text(
         "learning_rate: {type: float, low: 1.0e-4, high: 1.0e-3, log: true}\n"
         "policy_kwargs.net_arch: {type: categorical, choices: [[16, 16], [8]]}\n")

@@ -10,7 +10,7 @@ import math
 import statistics
 
 import pytest
-from agents_fakes import tiny_config
+from agents_fakes import write_evaluated_config
 
 from octarm_gym.agents.run_dir import RunDir
 from octarm_gym.apps import cli
@@ -33,11 +33,8 @@ def test_seed_lists_parse_and_bad_ones_name_the_problem():
 def group(tmp_path_factory):
     """Two seeds x 1024 steps of a tiny PPO config, evaluated on the leaderboard's task."""
     tmp = tmp_path_factory.mktemp("seeds")
-    cfg = tiny_config("tracking", "ppo", steps=1024, eval_freq=1024, eval_episodes=1,
-                      eval_task="tracking_sines", eval_episode_seconds=0.2)
-    (tmp / "tiny.yml").write_text(cfg.to_yaml())
-    code = cli.main(["train", str(tmp / "tiny.yml"), "--seeds", "0-1", "--workers", "1",
-                     "--out", str(tmp / "runs"), "--no-progress"])
+    code = cli.main(["train", str(write_evaluated_config(tmp, 1024)), "--seeds", "0-1",
+                     "--workers", "1", "--out", str(tmp / "runs"), "--no-progress"])
     assert code == 0
     return resolve_latest(tmp / "runs")
 

@@ -9,7 +9,7 @@ import json
 
 import pytest
 import yaml
-from agents_fakes import tiny_config
+from agents_fakes import write_evaluated_config
 
 from octarm_gym.agents.config import load_agent_config
 from octarm_gym.apps import cli
@@ -26,9 +26,7 @@ SPACE = ("learning_rate: {type: float, low: 1.0e-4, high: 1.0e-3, log: true}\n"
 @pytest.fixture(scope="module")
 def tuned(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("tune")
-    cfg = tiny_config("tracking", "ppo", steps=256, eval_freq=256, eval_episodes=1,
-                      eval_task="tracking_sines", eval_episode_seconds=0.2)
-    (tmp / "tiny.yml").write_text(cfg.to_yaml())
+    write_evaluated_config(tmp, 256)
     (tmp / "space.yml").write_text(SPACE)
     code = cli.main(["tune", str(tmp / "tiny.yml"), "--trials", "3", "--space",
                      str(tmp / "space.yml"), "--out", str(tmp / "tune"), "--workers", "1",
