@@ -39,11 +39,11 @@ from octarm_gym.apps.reproduce.common import (
     PLANAR_DOF_LABELS,
     PLANAR_ERROR_UNITS,
     PLANAR_FORCE_UNITS,
-    StudyBase,
     new_figure,
     plot_dof_grid,
     save_figure,
 )
+from octarm_gym.apps.reproduce.study import StudyBase
 from octarm_gym.envs.config import MODELS
 from octarm_gym.evaluation.rollout import Rollout, rollout
 from octarm_gym.schema import Schema, load

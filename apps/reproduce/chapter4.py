@@ -32,7 +32,8 @@ from typing import Any
 import numpy as np
 from pydantic import PositiveFloat, field_validator, model_validator
 
-from octarm_gym.apps.reproduce.common import StudyBase, new_figure, save_figure
+from octarm_gym.apps.reproduce.common import new_figure, save_figure
+from octarm_gym.apps.reproduce.study import StudyBase
 from octarm_gym.evaluation.rollout import Rollout, rollout
 from octarm_gym.schema import Schema, load
 

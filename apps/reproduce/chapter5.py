@@ -34,11 +34,11 @@ from pydantic import PositiveFloat, ValidationInfo, field_validator
 
 from octarm_gym.apps.reproduce.common import (
     PLANAR_FORCE_UNITS,
-    StudyBase,
     new_figure,
     plot_dof_grid,
     save_figure,
 )
+from octarm_gym.apps.reproduce.study import StudyBase
 from octarm_gym.evaluation.rollout import Rollout, rollout
 from octarm_gym.schema import Schema, load
 

@@ -15,14 +15,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import NonNegativeInt, PositiveInt
 
 from octarm_gym.evaluation.rollout import Rollout, rollout
 from octarm_gym.files import atomic_write, to_jsonable, write_json
-from octarm_gym.schema import Schema
 
 __all__ = [
-    "Rollout", "rollout", "StudyBase", "new_figure", "save_figure", "write_json", "atomic_write",
+    "Rollout", "rollout", "new_figure", "save_figure", "write_json", "atomic_write",
     "to_jsonable", "plot_dof_grid", "PLANAR_DOF_LABELS", "PLANAR_ERROR_UNITS",
     "PLANAR_FORCE_UNITS",
 ]
@@ -30,16 +28,6 @@ __all__ = [
 PLANAR_DOF_LABELS = ("s1", "k1", "s2", "k2", "s3", "k3")
 PLANAR_ERROR_UNITS = ("m", "1/m", "m", "1/m", "m", "1/m")
 PLANAR_FORCE_UNITS = ("N", "N m^2", "N", "N m^2", "N", "N m^2")
-
-
-# ---------------------------------------------------------------------------- study configs
-class StudyBase(Schema):
-    """What every study config (``configs/reproduce/<study>.yaml``) names: the env, the
-    control rate and the seed; each study's schema adds its own keys."""
-
-    env_id: str
-    control_hz: PositiveInt
-    seed: NonNegativeInt
 
 
 # ---------------------------------------------------------------------------- files

@@ -39,11 +39,11 @@ from octarm_gym.apps.reproduce.chapter3 import Controller
 from octarm_gym.apps.reproduce.common import (
     PLANAR_DOF_LABELS,
     PLANAR_ERROR_UNITS,
-    StudyBase,
     new_figure,
     plot_dof_grid,
     save_figure,
 )
+from octarm_gym.apps.reproduce.study import StudyBase
 from octarm_gym.config import load_yaml
 from octarm_gym.evaluation.rollout import Rollout, rollout
 from octarm_gym.schema import load
