@@ -167,7 +167,8 @@ class NonlinearMPC(TrackingPolicy):
     def __init__(self, env: TaskEnv, horizon: int = 10, n_nodes: int = 4,
                  q_weight: Any = 1.0, qd_weight: Any = 0.0, acc_weight: Any = 1e-4,
                  terminal_weight: float = 1.0, state_bounds: bool = True,
-                 hessian: str = "gauss_newton", disturbance_gain: float = 0.5, max_iter: int = 20,
+                 hessian: str = "gauss_newton", disturbance_gain: float = 0.5,
+                 sample_time: float = 0.01, max_iter: int = 20,
                  max_cpu_time: float = 0.05, tol: float = 1e-6) -> None:
         super().__init__(env)
         params = getattr(self.nominal_model, "params", None)
@@ -200,26 +201,39 @@ class NonlinearMPC(TrackingPolicy):
                    ("tol", float(tol)), ("warm_start_init_point", "yes"),
                    ("warm_start_bound_push", 1e-6), ("warm_start_mult_bound_push", 1e-6),
                    ("mu_init", 1e-3))
+        if not sample_time > 0:
+            raise ValueError(f"{self.name}: sample_time must be > 0, got {sample_time!r}")
+        # solve every `hold` control periods (the plan's step), the force held in between
+        self.hold = max(1, int(round(float(sample_time) / self.control_dt)))
+        self.sample_time = self.hold * self.control_dt
         self.horizon = int(horizon)
-        self.problem = _problem(params, _tuple(self.action_scale), self.control_dt,
+        self.problem = _problem(params, _tuple(self.action_scale), self.sample_time,
                                 self.horizon, int(n_nodes), tuple(_tuple(w) for w in weights),
                                 float(terminal_weight), state_bounds, hessian, options)
         self.solve_times: list[float] = []
         self.solver_failures = 0
         self._warm: list[dict[str, np.ndarray] | None] = []
         self._disturbance: list[np.ndarray] = []
+        self._held = np.zeros((0, self.n_dof))
+        self._steps = 0
 
     def _reset_state(self, seed: int | None) -> None:
         self.solve_times = []
         self.solver_failures = 0
         self._warm = []
         self._disturbance = []
+        self._steps = 0
 
     def command(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
         if len(self._warm) != obs.shape[0]:
             self._warm = [None] * obs.shape[0]
             self._disturbance = [np.zeros(self.n_dof) for _ in range(obs.shape[0])]
+            self._steps = 0
+        self._steps += 1
+        if (self._steps - 1) % self.hold:
+            return self._held.copy()
         out = np.empty((obs.shape[0], self.n_dof))
+        self._held = out
         for b in range(obs.shape[0]):
             start = time.perf_counter()
             parts = np.concatenate(self.tracking_parts(obs[b:b + 1]), axis=1)[0]
@@ -237,7 +251,7 @@ class NonlinearMPC(TrackingPolicy):
         measured = np.asarray(model.momentum(parts[:n], parts[n:2 * n])).reshape(-1)
         predicted = np.asarray(model.momentum(warm["x"][n:2 * n], warm["x"][2 * n:3 * n])
                                ).reshape(-1)
-        d = self._disturbance[b] + self.disturbance_gain * (measured - predicted) / self.control_dt
+        d = self._disturbance[b] + self.disturbance_gain * (measured - predicted) / self.sample_time
         # a disturbance beyond the action bound cannot be rejected: keep the estimate within it
         self._disturbance[b] = np.clip(d, -self.action_scale, self.action_scale)
         return self._disturbance[b]

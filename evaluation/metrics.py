@@ -42,6 +42,8 @@ rms_tip_error               m        reach: RMS of ``info["tip_error"]``
 final_tip_error             m        reach: ``info["tip_error"]`` at the last step
 min_clearance               m        reach: minimum of ``info["clearance"]`` (inf: no
                                      obstacles)
+solve_time_p50, _p99        ms       a policy with ``solve_times`` (seconds per solve, e.g.
+                                     ``mpc``): their median and 99th percentile
 =========================== ======== =====================================================
 
 Aggregation over episodes (:func:`aggregate`, :func:`summarize`): mean, standard deviation
@@ -91,7 +93,11 @@ METRICS: dict[str, MetricInfo] = {
     "rms_tip_error": MetricInfo("RMS tip error", "m"),
     "final_tip_error": MetricInfo("final tip error", "m"),
     "min_clearance": MetricInfo("minimum obstacle clearance", "m", higher_is_better=True),
+    "solve_time_p50": MetricInfo("solve time per step, median", "ms"),
+    "solve_time_p99": MetricInfo("solve time per step, 99th percentile", "ms"),
 }
+# reported for the policies that record their solve times (``policy.solve_times``)
+SOLVE_TIME_METRICS = ("solve_time_p50", "solve_time_p99")
 
 COMMON_METRICS = ("return", "control_effort", "control_effort_normalized", "chattering",
                   "saturation_rate")
@@ -273,6 +279,14 @@ def episode_metrics(
         beta = _stack(infos, "beta").reshape(n) if n else np.zeros(0)
         out["min_beta"] = float(np.min(beta)) if n else math.nan
     return out
+
+
+def solve_time_metrics(times: Sequence[float] | np.ndarray) -> dict[str, float]:
+    """``solve_time_p50`` and ``solve_time_p99`` [ms] of per-step solve times [s] (NaN if
+    there are none)."""
+    t = np.asarray(times, dtype=float).reshape(-1) * 1e3
+    p50, p99 = np.percentile(t, [50, 99]) if t.size else (math.nan, math.nan)
+    return {"solve_time_p50": float(p50), "solve_time_p99": float(p99)}
 
 
 def bootstrap_ci(values: Sequence[float] | np.ndarray, confidence: float = 0.95,

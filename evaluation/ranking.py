@@ -11,7 +11,7 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any, Protocol
 
-from octarm_gym.evaluation.metrics import METRICS, metric_names, summarize
+from octarm_gym.evaluation.metrics import METRICS, SOLVE_TIME_METRICS, metric_names, summarize
 
 __all__ = ["ScoredEpisode", "ranking_text", "summarize_results"]
 
@@ -75,7 +75,8 @@ def summarize_results(plan: Any, results: Sequence[ScoredEpisode]) -> list[dict[
                 if not eps:
                     continue
                 errors = _error_counts(eps)
-                s = summarize([e.metrics for e in eps if not e.errored], names,
+                timed = tuple(k for k in SOLVE_TIME_METRICS if any(k in e.metrics for e in eps))
+                s = summarize([e.metrics for e in eps if not e.errored], names + timed,
                               boot.confidence, boot.resamples, boot.seed, boot.min_episodes)
                 group.append({"task": task, "family": family, "scenario": scenario,
                               "policy": policy, "rank_by": tc.rank_by,

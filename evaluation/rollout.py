@@ -58,7 +58,8 @@ class Rollout:
 
     ``obs`` ``(T+1, obs_dim)`` (with the reset observation), ``actions`` ``(T, n_a)`` (as
     sent to ``env.step``), ``rewards`` ``(T,)``, ``infos`` (T dicts), ``t`` ``(T,)`` the time
-    after each step, ``terminated``, ``truncated``, and the policy's ``saturation_rate``.
+    after each step, ``terminated``, ``truncated``, and the policy's ``saturation_rate``;
+    ``extra["solve_times"]`` the policy's ``solve_times`` (seconds per step), if it has them.
     """
 
     control_dt: float
@@ -137,4 +138,6 @@ def rollout(env: TaskEnv, policy: Policy, seed: int | None = 0, max_steps: int |
             ro.terminated, ro.truncated = bool(terminated), bool(truncated)
             break
     ro.policy_saturation_rate = float(getattr(policy, "saturation_rate", math.nan))
+    if getattr(policy, "solve_times", None) is not None:  # an optimizing policy's record
+        ro.extra["solve_times"] = np.asarray(policy.solve_times, dtype=float)  # type: ignore[attr-defined]
     return ro

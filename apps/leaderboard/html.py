@@ -25,6 +25,7 @@ from octarm_gym.apps.leaderboard.report import (
     nonfinite_lines,
     partial_note,
     rig_note,
+    solve_time_lines,
     table_cells,
     table_columns,
 )
@@ -269,7 +270,8 @@ def page(out: Path, plan: Plan, rows: Sequence[dict[str, Any]],
             if s_rows:
                 parts.append(f"<h3>{_e(task)} / {_e(scenario)}</h3>"
                              + scenario_table(task, scenario, family, s_rows, kinds))
-        notes = [*(f"ERROR: {t}" for t in error_lines(task_rows)), *nonfinite_lines(task_rows)]
+        notes = [*(f"ERROR: {t}" for t in error_lines(task_rows)), *nonfinite_lines(task_rows),
+                 *solve_time_lines(task_rows)]
         if notes:
             parts.append("<ul>" + "".join(f"<li>{_e(n)}</li>" for n in notes) + "</ul>")
         parts += _plots(out, task, family)

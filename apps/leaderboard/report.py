@@ -164,6 +164,19 @@ def nonfinite_lines(rows: Sequence[dict[str, Any]]) -> list[str]:
             for policy, rs in found.items()]
 
 
+def solve_time_lines(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """One line per cell whose policy recorded solve times (an optimizing controller): the
+    mean over its episodes of each episode's p50 and p99 solve time per step."""
+    lines = []
+    for r in rows:
+        p50, p99 = (r["metrics"].get(k) or {} for k in ("solve_time_p50", "solve_time_p99"))
+        if p50.get("mean") is not None:
+            lines.append(f"{r['policy']} ({_cell(r)}): solve time per step p50 "
+                         f"{format_number(p50['mean'])} ms, p99 {format_number(p99.get('mean'))}"
+                         " ms (mean over the episodes)")
+    return lines
+
+
 def _md_table(family: str, rows: Sequence[dict[str, Any]]) -> list[str]:
     cols = table_columns(family)
     lines = ["|" + "|".join(cols) + "|", "|" + "|".join("-" * max(3, len(c)) for c in cols) + "|"]
@@ -230,6 +243,9 @@ def markdown(plan: Plan, rows: Sequence[dict[str, Any]], meta: dict[str, Any]) -
         nonfinite = nonfinite_lines(task_rows)
         if nonfinite:
             lines += ["Non-finite actions:", "", *(f"- {line}" for line in nonfinite), ""]
+        timed = solve_time_lines(task_rows)
+        if timed:
+            lines += ["Solve times:", "", *(f"- {line}" for line in timed), ""]
     for comp in cfg.comparisons:
         chosen = [r for s in comp.scenarios for p in comp.policies for r in rows
                   if r["task"] == comp.task and r["scenario"] == s and r["policy"] == p]

@@ -30,7 +30,13 @@ from octarm_gym.apps.leaderboard.config import RIG_KEY, LeaderboardConfig
 from octarm_gym.apps.leaderboard.policies import PolicyEntry, PolicyRegistry
 from octarm_gym.apps.progress import progress_bar
 from octarm_gym.envs.interfaces import TaskEnv
-from octarm_gym.evaluation.metrics import TASKS, episode_metrics, error_signal, metric_names
+from octarm_gym.evaluation.metrics import (
+    TASKS,
+    episode_metrics,
+    error_signal,
+    metric_names,
+    solve_time_metrics,
+)
 from octarm_gym.evaluation.rollout import Rollout, rollout, seed_globals
 
 log = logging.getLogger(__name__)
@@ -278,6 +284,8 @@ def run_episode(spec: EpisodeSpec) -> EpisodeResult:
         metrics = episode_metrics(spec.family, ro.infos, ro.reward_list,
                                   np.clip(ro.actions, low, high), ro.control_dt,
                                   ro.action_scale, ro.terminated, error)
+        if "solve_times" in ro.extra:
+            metrics.update(solve_time_metrics(ro.extra["solve_times"]))
         curve = _curve(spec.family, ro.infos, ro.control_dt, spec.curve_points)
     except Exception as exc:  # infos without the keys the metrics need, ...
         result = _crashed(spec, error or f"{type(exc).__name__}: {exc}",

@@ -16,3 +16,6 @@ hessian: gauss_newton    # the cost's Hessian (constant); "exact" adds the model
 # offset-free MPC: a disturbance force d, held over the horizon, is updated each step by this
 # fraction of what the last plan's predicted momentum missed (0: off; 1: dead-beat)
 disturbance_gain: 0.8
+# the plan's step and the period of the solves, a multiple of the env's control period: at
+# 1 kHz (tracking_thesis) a solve every 10th step, the force held in between
+sample_time: 0.01        # s
