@@ -41,6 +41,7 @@ import difflib
 import functools
 import importlib
 import inspect
+import operator
 import re
 import types
 import typing
@@ -270,17 +271,18 @@ def _field_type(ann: Any) -> tuple[Any, str]:
         return type(None), "null"
     origin, args = typing.get_origin(ann), typing.get_args(ann)
     if origin in (typing.Union, types.UnionType):
-        parts = [_field_type(a) for a in args]
-        union = typing.Union[tuple(t for t, _ in parts)]  # noqa: UP007 (built at run time)
+        parts = [_field_type(a) for a in args]  # the types are built at run time:
+        union = functools.reduce(operator.or_, [t for t, _ in parts])  # t1 | t2 | ...
         return union, " | ".join(x for _, x in parts)
     if origin is tuple:
         parts = [_field_type(a) for a in args]
-        return (Annotated[tuple[tuple(t for t, _ in parts)], BeforeValidator(_as_tuple)],
+        pair = types.GenericAlias(tuple, tuple(t for t, _ in parts))  # tuple[t1, t2, ...]
+        return (Annotated[pair, BeforeValidator(_as_tuple)],
                 "[" + ", ".join(x for _, x in parts) + "]")
     if origin in (dict, Mapping) or ann is dict:
         return dict[str, Any], "mapping"
     if origin is list:
-        return list[_field_type(args[0] if args else Any)[0]], "list"
+        return types.GenericAlias(list, (_field_type(args[0] if args else Any)[0],)), "list"
     if origin is CallableABC:
         return Annotated[str, AfterValidator(_is_schedule)], "'lin_<number>'"
     if ann is float:

@@ -100,13 +100,13 @@ def load_task_config(task: str, config: Mapping[str, Any] | str | Path | None = 
         cfg["pneumatic"].update(block)
         _record(origins, block, str(params), None, ("pneumatic",))
     if config is not None:
-        source, lines = "config", None
+        source, config_lines = "config", None
         if isinstance(config, (str, Path)):
-            config, lines, path = read_mapping(config)
+            config, config_lines, path = read_mapping(config)
             source = str(path)
         if not isinstance(config, Mapping):
             raise ValueError(f"config must be a mapping or a YAML path, got {type(config).__name__}")
-        cfg = deep_merge(cfg, config, source, ("mismatch_default",), lines, origins)
+        cfg = deep_merge(cfg, config, source, ("mismatch_default",), config_lines, origins)
     validate(TaskSettings, cfg, str(task_file), origins=origins)
     return cfg
 
