@@ -274,9 +274,10 @@ class ControlPeriod:
         status = np.zeros(self.B, dtype=np.int64)
         tau = np.asarray(tau, dtype=np.float64)
         rows = self._all if active is None else np.asarray(active, dtype=bool)
-        threads = numba.get_num_threads()
-        chunks = min(self.B, threads) if (self.B > 1 and threads > 1
-                                          and self.B * n_steps >= _PARALLEL_MIN_WORK) else 0
+        chunks = 0  # (numba.get_num_threads costs a few us: only asked for large batches)
+        if self.B > 1 and self.B * n_steps >= _PARALLEL_MIN_WORK:
+            threads = numba.get_num_threads()
+            chunks = min(self.B, threads) if threads > 1 else 0
         if self.act is None:
             args = (q, qd, tau, rows, self._pks, self._plant_of_row, float(dt), int(n_steps),
                     status)
