@@ -6,7 +6,7 @@ the named kwargs override them, in that order. The defaults files are the shape 
 config (an override's key they lack is an error); :class:`TaskSettings` is the schema of the
 settings every task shares, each checked by the rule below that the env applies to the named
 kwargs too. A bad key or value of a file is one line naming the file, line and key
-(``configs/tasks/tracking.yaml:3: key 'control_hz': must be a divisor ...``), of a kwarg the
+(``my_task.yaml:3: key 'control_hz': must be a divisor ...``), of a kwarg the
 kwarg (``control_hz must be a divisor ...``).
 """
 
