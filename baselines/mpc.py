@@ -159,6 +159,7 @@ class NonlinearMPC(TrackingPolicy):
         state_bounds: keep the predicted configurations inside the model's limits.
         max_iter, max_cpu_time: IPOPT's caps per solve (iterations, seconds).
         tol: IPOPT's convergence tolerance.
+        ipopt_options: further IPOPT options (name -> value), over the warm-start settings.
     """
 
     name = "mpc"
@@ -169,7 +170,8 @@ class NonlinearMPC(TrackingPolicy):
                  terminal_weight: float = 1.0, state_bounds: bool = True,
                  hessian: str = "gauss_newton", disturbance_gain: float = 0.5,
                  sample_time: float = 0.01, max_iter: int = 20,
-                 max_cpu_time: float = 0.05, tol: float = 1e-6) -> None:
+                 max_cpu_time: float = 0.05, tol: float = 1e-6,
+                 ipopt_options: dict[str, Any] | None = None) -> None:
         super().__init__(env)
         params = getattr(self.nominal_model, "params", None)
         if not isinstance(params, PlanarParams):
@@ -197,10 +199,15 @@ class NonlinearMPC(TrackingPolicy):
         weights = (self.dof_gain("q_weight", q_weight, positive=False),
                    self.dof_gain("qd_weight", qd_weight, positive=False),
                    self.dof_gain("acc_weight", acc_weight))
-        options = (("max_iter", int(max_iter)), ("max_cpu_time", float(max_cpu_time)),
-                   ("tol", float(tol)), ("warm_start_init_point", "yes"),
-                   ("warm_start_bound_push", 1e-6), ("warm_start_mult_bound_push", 1e-6),
-                   ("mu_init", 1e-3))
+        ipopt_options = {} if ipopt_options is None else ipopt_options
+        if not isinstance(ipopt_options, dict):
+            raise ValueError(f"{self.name}: ipopt_options must be a mapping of IPOPT options, "
+                             f"got {ipopt_options!r}")
+        options = {"max_iter": int(max_iter), "max_cpu_time": float(max_cpu_time),
+                   "tol": float(tol), "warm_start_init_point": "yes",
+                   "warm_start_bound_push": 1e-6, "warm_start_mult_bound_push": 1e-6,
+                   "hessian_constant": "yes" if hessian == "gauss_newton" else "no",
+                   **ipopt_options}
         if not sample_time > 0:
             raise ValueError(f"{self.name}: sample_time must be > 0, got {sample_time!r}")
         # solve every `hold` control periods (the plan's step), the force held in between
@@ -209,7 +216,8 @@ class NonlinearMPC(TrackingPolicy):
         self.horizon = int(horizon)
         self.problem = _problem(params, _tuple(self.action_scale), self.sample_time,
                                 self.horizon, int(n_nodes), tuple(_tuple(w) for w in weights),
-                                float(terminal_weight), state_bounds, hessian, options)
+                                float(terminal_weight), state_bounds, hessian,
+                                tuple(sorted(options.items())))
         self.solve_times: list[float] = []
         self.solver_failures = 0
         self._warm: list[dict[str, np.ndarray] | None] = []

@@ -19,3 +19,6 @@ disturbance_gain: 0.8
 # the plan's step and the period of the solves, a multiple of the env's control period: at
 # 1 kHz (tracking_thesis) a solve every 10th step, the force held in between
 sample_time: 0.01        # s
+# further IPOPT options: no gradient-based scaling (saves a Jacobian per solve), the adaptive
+# barrier update (fewer iterations from a warm start)
+ipopt_options: {nlp_scaling_method: none, mu_strategy: adaptive}
