@@ -49,6 +49,7 @@ def _clip(x: float, hi: float) -> float:
 
 @njit(cache=True, inline="always")
 def _objective(g_aa, g_ac, g_cc, h_a, h_c, a, c):
+    """``x^T G x - 2 h^T x`` of the weighted least squares at ``x = (a, c)``."""
     return g_aa * a * a + 2 * g_ac * a * c + g_cc * c * c - 2 * (h_a * a + h_c * c)
 
 
@@ -92,7 +93,7 @@ A_RADIUS, A_AREA, A_FBIAS, A_FMAX, A_W2S, A_W2K, A_PMAX = range(7)
 
 
 @njit(cache=True)
-def _period_rows(Q, QD, P, TAU, active, pks, plant_of_row, ac, gain, lag, dt, n_steps, status,
+def _pneumatic_rows(Q, QD, P, TAU, active, pks, plant_of_row, ac, gain, lag, dt, n_steps, status,
                  APP, lo, hi) -> None:
     """Rows ``lo..hi`` of :meth:`ControlPeriod.run`; ``ac (n, 7)`` the packed actuator
     constants, ``lag (B, n, 2)`` the lag coefficients ``(e, m)`` per row and section."""
@@ -159,18 +160,18 @@ def _period_rows(Q, QD, P, TAU, active, pks, plant_of_row, ac, gain, lag, dt, n_
 
 
 @njit(cache=True)
-def _period_serial(Q, QD, P, TAU, active, pks, plant_of_row, ac, gain, lag, dt, n_steps,
+def _pneumatic_serial(Q, QD, P, TAU, active, pks, plant_of_row, ac, gain, lag, dt, n_steps,
                    status, APP) -> None:
-    _period_rows(Q, QD, P, TAU, active, pks, plant_of_row, ac, gain, lag, dt, n_steps, status,
+    _pneumatic_rows(Q, QD, P, TAU, active, pks, plant_of_row, ac, gain, lag, dt, n_steps, status,
                  APP, 0, Q.shape[0])
 
 
 @njit(cache=True, parallel=True)
-def _period_parallel(Q, QD, P, TAU, active, pks, plant_of_row, ac, gain, lag, dt, n_steps,
+def _pneumatic_parallel(Q, QD, P, TAU, active, pks, plant_of_row, ac, gain, lag, dt, n_steps,
                      status, APP, n_chunks) -> None:
     B = Q.shape[0]
     for c in prange(n_chunks):
-        _period_rows(Q, QD, P, TAU, active, pks, plant_of_row, ac, gain, lag, dt, n_steps,
+        _pneumatic_rows(Q, QD, P, TAU, active, pks, plant_of_row, ac, gain, lag, dt, n_steps,
                      status, APP, c * B // n_chunks, (c + 1) * B // n_chunks)
 
 
@@ -283,11 +284,13 @@ class ControlPeriod:
                     status)
             _torque_parallel(*args, chunks) if chunks else _torque_serial(*args)
             return tau, status
+        if pressure is None or pressure.dtype != np.float64:
+            raise TypeError("pneumatic ControlPeriod.run needs the float64 pressures (B, n, 3)")
         applied = np.empty_like(q)
         args = (q, qd, pressure, tau, rows, self._pks, self._plant_of_row, self._ac,
                 self._no_gain if gain is None else np.asarray(gain, dtype=np.float64),
                 self._lag(dt, time_constant), float(dt), int(n_steps), status, applied)
-        _period_parallel(*args, chunks) if chunks else _period_serial(*args)
+        _pneumatic_parallel(*args, chunks) if chunks else _pneumatic_serial(*args)
         return applied, status
 
 
