@@ -29,6 +29,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from octarm_gym.baselines.actuator import LagCompensator, make_compensator
+from octarm_gym.baselines.plant_error import PlantErrorFeedback
 from octarm_gym.envs.config import TASKS
 from octarm_gym.envs.interfaces import TaskEnv
 
@@ -254,14 +255,45 @@ class TrackingPolicy(BaselinePolicy):
     ``nominal_model`` (a :class:`~octarm_gym.model.dynamics.PlanarPCC` or
     :class:`~octarm_gym.model.spatial_dynamics.SpatialPCC`) with one generalized force per
     action component.
+
+    Options for a rig whose plant differs from the model (off by default, the thesis laws bit
+    for bit; :mod:`octarm_gym.baselines.plant_error`): ``stiffness_feedback`` (``lambda``,
+    the elastic forces at each coordinate's desired value) and ``integral_gain`` (a clamped
+    force integral, ``integral_limit`` of the action bound). A subclass adds
+    :meth:`plant_error_forces` to its command.
     """
 
     tasks: ClassVar[tuple[str, ...]] = ("tracking", "spatial_tracking")
     required_obs: ClassVar[tuple[str, ...]] = TRACKING_OBS
 
-    def __init__(self, env: Any, actuator_aware: bool = False, lead_bound: float = 2.0) -> None:
+    def __init__(self, env: Any, actuator_aware: bool = False, lead_bound: float = 2.0,
+                 stiffness_feedback: Any = 0.0, integral_gain: Any = 0.0,
+                 integral_limit: float = 0.3) -> None:
         super().__init__(env, actuator_aware=actuator_aware, lead_bound=lead_bound)
         self.n_dof = self.model_dof()
+        self.plant_error = PlantErrorFeedback(
+            self.name, self.dof_gain("stiffness_feedback", stiffness_feedback, positive=False),
+            self.dof_gain("integral_gain", integral_gain, positive=False), integral_limit,
+            self.action_scale, self.control_dt)
+
+    def plant_error_forces(self, q: np.ndarray, q_d: np.ndarray) -> np.ndarray | float:
+        """The stiffness feedback and force integral for this step (0.0 when both are off)."""
+        if not self.plant_error.active:
+            return 0.0
+        return self.plant_error.forces(self.nominal_model, q, q_d)
+
+    def predict(self, observation: np.ndarray | Sequence[float], state: Any = None,
+                episode_start: np.ndarray | None = None, deterministic: bool = True
+                ) -> tuple[np.ndarray, Any]:
+        """As :meth:`BaselinePolicy.predict`; ``episode_start`` rows also restart the integral."""
+        if episode_start is not None:
+            self.plant_error.reset(np.asarray(episode_start, dtype=bool))
+        return super().predict(observation, state, episode_start, deterministic)
+
+    def reset(self, seed: int | None = None) -> None:
+        """As :meth:`BaselinePolicy.reset`, and the integral restarts."""
+        self.plant_error.reset()
+        super().reset(seed)
 
     def dof_gain(self, name: str, value: Any, positive: bool = True) -> np.ndarray:
         """A per-DOF gain (:func:`gain_vector`). On the spatial arm (``SpatialPCC``, three DOF

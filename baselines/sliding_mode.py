@@ -106,6 +106,9 @@ class SlidingModeController(TrackingPolicy):
         boundary_layer_factor: ``c`` of the ``"auto"`` width, > 0.
         actuator_aware, lead_bound: compensate the nominal pressure lag
             (:class:`~octarm_gym.baselines.base.BaselinePolicy`).
+        stiffness_feedback, integral_gain, integral_limit: the plant-error feedback
+            (:class:`~octarm_gym.baselines.base.TrackingPolicy`), off by default; added to
+            ``tau`` of (3.9).
     """
 
     name = "sliding_mode"
@@ -113,8 +116,11 @@ class SlidingModeController(TrackingPolicy):
     def __init__(self, env: TaskEnv, alpha: Any, eta: Any, delta: float = 0.25,
                  form: str = "proof", boundary_layer: Any = None,
                  boundary_layer_factor: float = 1.0, actuator_aware: bool = False,
-                 lead_bound: float = 2.0) -> None:
-        super().__init__(env, actuator_aware=actuator_aware, lead_bound=lead_bound)
+                 lead_bound: float = 2.0, stiffness_feedback: Any = 0.0,
+                 integral_gain: Any = 0.0, integral_limit: float = 0.3) -> None:
+        super().__init__(env, actuator_aware=actuator_aware, lead_bound=lead_bound,
+                         stiffness_feedback=stiffness_feedback, integral_gain=integral_gain,
+                         integral_limit=integral_limit)
         n = self.n_dof
         self.alpha = self.dof_gain("alpha", alpha)
         self.eta = self.dof_gain("eta", eta)
@@ -163,7 +169,7 @@ class SlidingModeController(TrackingPolicy):
             phi = (self.boundary_layer_factor * self.control_dt
                    * np.einsum("bij,bj->bi", np.abs(m_inv), gain))
         switch = np.sign(r) if phi is None else np.clip(r / phi, -1.0, 1.0)
-        tau = feedforward + gain * switch             # (3.9)
+        tau = feedforward + gain * switch + self.plant_error_forces(q, q_d)  # (3.9)
         return SlidingModeTerms(e, edot, r, qd_r, qdd_r, feedforward, gain, switch, phi, tau)
 
     def command(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:

@@ -37,10 +37,18 @@ def test_the_rig_defaults_apply_under_the_users_set():
     from octarm_gym.hardware.calibration import load_calibration
 
     cal = load_calibration()
-    assert cal.policy_overrides("sliding_mode_boundary_layer") == {"boundary_layer_factor": 3.0}
+    smc = cal.policy_overrides("sliding_mode_boundary_layer")
+    assert smc["boundary_layer_factor"] == 3.0 and smc["stiffness_feedback"][0] > 0
     assert cal.policy_overrides("sliding_mode_boundary_layer", {"boundary_layer_factor": 2}) \
-        == {"boundary_layer_factor": 2}
-    assert cal.policy_overrides("computed_torque_pd") == {}
+        == {**smc, "boundary_layer_factor": 2}
+    pd = cal.policy_overrides("computed_torque_pd")
+    # the PD's rig default is computed_torque_pid's plant-error feedback
+    from octarm_gym.baselines.registry import baseline_config
+
+    pid = baseline_config("computed_torque_pid")
+    assert pd == {k: pid[k] for k in ("stiffness_feedback", "integral_gain", "integral_limit")}
+    assert cal.policy_overrides("computed_torque_pd", {"integral_gain": 0.0})["integral_gain"] \
+        == 0.0
     assert cal.policy_overrides("random") == {"amplitude": 0.02}
     assert cal.policy_overrides("resolved_rate_self_motion") == {"kp": 200.0, "kv": 28.0}
 

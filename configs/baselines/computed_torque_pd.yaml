@@ -9,5 +9,6 @@ kv: [50.0, 50.0, 50.0, 50.0, 50.0, 50.0]       # 1/s
 actuator_aware: false
 lead_bound: 2.0          # high-frequency gain bound of the lead (sensor noise amplified <= this);
                          # 4 tracks sines better on most seeds but drives seed 1 out of its limits
-# Integral action (integral_gain, integral_limit): off here (the class's default gain 0 is the
-# thesis PD bit for bit); computed_torque_pid.yaml sets it.
+# Plant-error feedback (stiffness_feedback, integral_gain, integral_limit; baselines/plant_error.py):
+# off here (the class's defaults, 0, are the thesis PD bit for bit); computed_torque_pid.yaml
+# and the rig's policy_defaults set it.

@@ -1,11 +1,13 @@
-# Computed-torque PD with integral action (baselines/computed_torque.py): an integral force that
-# removes the static error a constant force error (regulator gain, model) leaves the PD, clamped
-# to integral_limit x the action bound. Gains chosen on the validation seeds (1000-1009,
-# tracking_sines, rig and nominal), lengths only: curvature integrals or larger ones fail 1-9 of
-# 10 nominal episodes (0 for the PD), the integral winding up on the PD's tracking lag. On the rig it does not prevent the hard-limit trips: the
-# thesis's length gains give a loop stiffness M_hat kp of 13-17 N/m on s1, s2 against elastic
-# stiffnesses of 700-800 N/m, so a 15 % stiffness error makes the loop unstable, which no
-# integral can fix (README "Sim-to-real: the rig scenario").
+# Computed-torque PD with the plant-error feedback of a pneumatic rig (baselines/plant_error.py):
+# the elastic forces at each coordinate's desired value (stiffness_feedback, lambda: the loop
+# keeps the arm's own stiffness that the thesis law cancels) and a clamped force integral on the
+# lengths (integral_gain: removes the static force of a regulator-gain error on the bias
+# pressure). Chosen on the validation seeds
+# (1000-1009, tracking_sines) in the rig, pneumatic and nominal scenarios: a tip lambda of 0.5
+# tracks the rig better but fails 6/10 pneumatic episodes (the simulator's arm has no damping);
+# the lag compensation (actuator_aware) on top trips a hard limit at the 500 Hz deploy rate.
+# The rig's policy_defaults give computed_torque_pd these settings (configs/hardware/octarm.yaml).
 extends: computed_torque_pd
-integral_gain: [1.0, 0.0, 1.0, 0.0, 50.0, 0.0]     # 1/s^3, order [s1, k1, s2, k2, s3, k3]
-integral_limit: 0.3
+stiffness_feedback: [1.0, 0.5, 1.0, 0.5, 0.3, 0.3]   # lambda, order [s1, k1, s2, k2, s3, k3]
+integral_gain: [1000.0, 0.0, 700.0, 0.0, 400.0, 0.0]  # N/(m s) on the lengths
+integral_limit: 0.5                                  # fraction of the action bound

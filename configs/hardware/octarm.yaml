@@ -84,12 +84,32 @@ watchdog:
 # limited. random: i.i.d. draws of the whole action box each period drive the arm to its
 # hard limits within 0.3 s (a tenth of the box within 3 s); 2 % of the box keeps it inside
 # the soft box, an excitation the supervisor never has to shape.
+# The trackers (computed torque, sliding mode): the plant-error feedback of
+# baselines/plant_error.py, as computed_torque_pid.yaml sets it. The thesis laws cancel the
+# nominal stiffness and leave the error to gains of 13-17 N/m on the lengths; a regulator-gain
+# error of a few percent acts on the whole bias pressure (5 % of it is 54 N on the base section)
+# and a softer plant leaves a negative net stiffness: the thesis PD trips a hard limit in 9 of
+# the 10 validation episodes (1000-1009, tracking_sines), the boundary-layer sliding mode in 8.
+# With the elastic forces at the desired configuration and a force integral on the lengths: 0 of
+# 10 for both (README "Sim-to-real: the rig scenario"). The lag compensation is not added: at
+# the 500 Hz deploy rate its lead with the full feedback drives s1 into a hard limit.
 policy_defaults:
-  sliding_mode: {boundary_layer: auto, boundary_layer_factor: 3.0}
-  sliding_mode_boundary_layer: {boundary_layer_factor: 3.0}
+  computed_torque_pd: &rig_feedback
+    stiffness_feedback: [1.0, 0.5, 1.0, 0.5, 0.3, 0.3]
+    integral_gain: [1000.0, 0.0, 700.0, 0.0, 400.0, 0.0]
+    integral_limit: 0.5
+  computed_torque_pid: *rig_feedback
+  # half the stiffness feedback where the law adds its own fast terms (the switching term, the
+  # lag compensator's lead): with the full one they are slew-limited into a hard limit at 500 Hz
+  computed_torque_pd_lag_comp: &rig_feedback_half
+    stiffness_feedback: [0.5, 0.25, 0.5, 0.25, 0.15, 0.15]
+    integral_gain: [1000.0, 0.0, 700.0, 0.0, 400.0, 0.0]
+    integral_limit: 0.5
+  sliding_mode: {<<: *rig_feedback_half, boundary_layer: auto, boundary_layer_factor: 3.0}
+  sliding_mode_boundary_layer: {<<: *rig_feedback_half, boundary_layer_factor: 3.0}
+  sliding_mode_boundary_layer_lag_comp: {<<: *rig_feedback_half, boundary_layer_factor: 3.0}
   resolved_rate_self_motion: {kp: 200.0, kv: 28.0}
   random: {amplitude: 0.02}
-  sliding_mode_boundary_layer_lag_comp: {boundary_layer_factor: 3.0}
 
 # Start-up and shut-down
 run:
