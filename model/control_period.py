@@ -24,11 +24,15 @@ bits of the Python loops they replace (``tests/test_pneumatic_compiled.py``).
 
 from __future__ import annotations
 
+import os
+
 import numba
 import numpy as np
 from numba import njit, prange
 
 from octarm_gym.model import _pcc_closed_form as CF
+from octarm_gym.model import _pcc_kernels as K
+from octarm_gym.model import actuation
 from octarm_gym.model.actuation import COS_PSI, PneumaticActuation
 from octarm_gym.model.dynamics import PlanarPCC
 
@@ -207,6 +211,28 @@ def _torque_parallel(Q, QD, TAU, active, pks, plant_of_row, dt, n_steps, status,
     for c in prange(n_chunks):
         _torque_rows(Q, QD, TAU, active, pks, plant_of_row, dt, n_steps, status,
                      c * B // n_chunks, (c + 1) * B // n_chunks)
+
+
+def dependency_stamp() -> tuple[tuple[float, int], ...]:
+    """``(mtime, size)`` of the source files the kernels of this module compile in: the
+    closed-form kernel they call and the modules whose constants they read."""
+    return tuple((st.st_mtime, st.st_size) for st in
+                 (os.stat(m.__file__) for m in (CF, K, actuation)))
+
+
+def _stale_with_dependencies() -> None:
+    """numba's disk cache checks only the file of each function: a kernel cached before an
+    edit of ``_pcc_closed_form.py`` would keep the old integrator. Add the dependencies'
+    stamps to the freshness stamp of every cached kernel of this module (a no-op on a numba
+    without that layout)."""
+    stamp = dependency_stamp()
+    for obj in list(globals().values()):
+        cache_file = getattr(getattr(obj, "_cache", None), "_cache_file", None)
+        if cache_file is not None and hasattr(cache_file, "_source_stamp"):
+            cache_file._source_stamp = (cache_file._source_stamp, stamp)
+
+
+_stale_with_dependencies()
 
 
 def supports(plant: object) -> bool:

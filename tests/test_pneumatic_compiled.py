@@ -164,3 +164,23 @@ def test_rows_left_out_are_not_advanced(pneumatic):
     assert not np.array_equal(Q[[0, 3]], q[[0, 3]]) and np.array_equal(Q[0], Q[3])
     if pneumatic:
         assert not np.array_equal(P[[0, 3]], p[[0, 3]])
+
+
+def test_the_cached_kernels_go_stale_with_the_integrator_they_call():
+    """numba's disk cache checks only each function's own file: the period's kernels carry
+    the stamps of ``_pcc_closed_form.py`` (and the constants' modules) in their freshness
+    stamp, so an edited integrator is compiled in, not the cached old one."""
+    from octarm_gym.model import control_period as CP
+
+    arm = PlanarPCC()
+    q = np.tile(arm.params.q_rest, (1, 1))
+    ControlPeriod(arm, 1).run(q, np.zeros_like(q), np.zeros_like(q), 1e-3, 2)  # cached now
+    cache_file = CP._torque_serial._cache._cache_file
+    assert cache_file._source_stamp[1] == CP.dependency_stamp()
+    assert cache_file._load_index()  # the index on disk was written with these stamps
+    own = cache_file._source_stamp
+    cache_file._source_stamp = (own[0], ((0.0, 0),) * len(own[1]))  # an edited integrator
+    try:
+        assert cache_file._load_index() == {}
+    finally:
+        cache_file._source_stamp = own
