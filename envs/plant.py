@@ -6,9 +6,10 @@ model of each row (the nominal one, scaled by ``plant_scale``, or drawn per epis
 the ``mismatch`` ranges), the pneumatic actuation (regulator lag and extensor forces,
 :class:`~octarm_gym.model.actuation.PneumaticActuation`) and the integration of one control
 period (zero-order hold: one compiled call of
-:class:`~octarm_gym.model.control_period.ControlPeriod`, with the pneumatic lag and allocation
-inside it; :meth:`PlanarPCC.step` from Python for the other plants). It writes the true state ``q, qd`` that the
-task side then evaluates; on the rig the measured state takes its place and no plant runs.
+:class:`~octarm_gym.model.control_period.ControlPeriod`, the pneumatic lag and allocation
+inside it; :meth:`PlanarPCC.step` from Python for the other plants). It writes the true
+state ``q, qd`` that the task side then evaluates; on the rig the measured state takes its
+place and no plant runs.
 """
 
 from __future__ import annotations
@@ -20,9 +21,9 @@ import numpy as np
 from octarm_gym.envs import config as C
 from octarm_gym.envs.task_side import dof_names
 from octarm_gym.model.actuation import PneumaticActuation, PneumaticParams
+from octarm_gym.model.control_period import ControlPeriod, supports
 from octarm_gym.model.dynamics import STATUS_DEGENERATE, STATUS_REASONS, PlanarPCC
 from octarm_gym.model.params import PlanarParams
-from octarm_gym.model.control_period import ControlPeriod, supports
 
 
 class PlantSide:

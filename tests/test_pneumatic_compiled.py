@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 import octarm_gym  # noqa: F401
-from octarm_gym.model.actuation import PneumaticActuation, PneumaticParams
-from octarm_gym.model.dynamics import STATUS_DEGENERATE, STATUS_NONFINITE, PlanarPCC
-from octarm_gym.model.control_period import ControlPeriod, supports
 from octarm_gym.envs.config import load_task_config
+from octarm_gym.model.actuation import PneumaticActuation, PneumaticParams
+from octarm_gym.model.control_period import ControlPeriod, supports
+from octarm_gym.model.dynamics import STATUS_DEGENERATE, STATUS_NONFINITE, PlanarPCC
 
 TOL = 1e-12
 MISMATCH = {"time_constant": [0.5, 2.0], "force_gain": [0.6, 1.5], "mass": [0.8, 1.2],
