@@ -1,38 +1,45 @@
 """Nonlinear model-predictive control (``mpc``) of the configuration, on the nominal model.
 
-Method: CasADi + IPOPT (the field's common choice), not iLQR on the compiled kernel. The model
+Method: CasADi + IPOPT (the field's common choice), not iLQR on the compiled kernel: the model
 is written once in CasADi (:mod:`.mpc_model`, the quadrature of ``PlanarPCC(n_nodes=N)``,
-tested equal to the compiled kernel to 1e-12), so the solver gets exact first and second
-derivatives for free, and the force box is a plain variable bound of an interior-point solver
-(iLQR needs derivatives of the kernel we do not have, and bounds only through squashing or
-box-DDP). The transcription keeps every step cheap:
+tested equal to the compiled kernel to 1e-12), so the solver gets exact derivatives from
+algorithmic differentiation, and the force box is a plain variable bound of an interior-point
+solver (iLQR would need derivatives the compiled kernel does not have, and handles bounds
+only through squashing or box-DDP). The transcription:
 
-- multiple shooting over ``horizon`` control periods ``dt`` with the inverse dynamics as the
-  constraint, so no mass matrix is ever inverted: variables per step ``k`` the accelerations
-  ``a_k``, the normalized forces ``u_k`` (bounds ``[-1, 1]``: the action box) and the next
-  state; one implicit-midpoint step (A-stable, second order) per control period::
+- multiple shooting over ``horizon`` steps of ``sample_time`` (the env's control period at
+  100 Hz), one implicit-midpoint step (A-stable, second order) per step on the momentum
+  ``p = M(q) qd`` (:class:`~.mpc_model.PlanarModelCasadi`), the force held over the step::
 
-      v_{k+1} = v_k + dt a_k,   q_{k+1} = q_k + dt (v_k + v_{k+1}) / 2
-      M(q_m) a_k + h(q_m, v_m) = action_scale * u_k,   (q_m, v_m) the step's midpoint
-                                                                        thesis (3.3)
+      q_{k+1} = q_k + dt (v_k + v_{k+1}) / 2
+      p(q_{k+1}, v_{k+1}) = p(q_k, v_k) + dt [f(q_m, v_m) + action_scale u_k + d]   thesis (3.3)
 
-- the cost: ``sum_k |q_k - q_r,k|^2_Wq + |v_k - v_r,k|^2_Wv`` (the last step times
-  ``terminal_weight``) ``+ sum_k |a_k - qdd_d|^2_Wa``: the acceleration is penalized about
-  the reference's, so the exact model tracks with no static error and no force penalty
-  biases the holding forces;
+  with ``f = dT/dq - dV/dq - D qd`` at the step's midpoint; no mass matrix is inverted;
+  variables per step the normalized forces ``u_k`` (bounds ``[-1, 1]``: the action box) and
+  the next state, the configuration inside the nominal model's limits;
+- the cost ``sum_k |q_k - q_r,k|^2_Wq + |v_k - v_r,k|^2_Wv`` (the last step times
+  ``terminal_weight``) ``+ |(v_{k+1} - v_k)/dt - qdd_d|^2_Wa``: the acceleration is
+  penalized about the reference's, so no force penalty biases the holding forces;
 - the reference over the horizon: the observation holds ``q_d, qd_d, qdd_d`` at the current
-  time only, and the envs expose no trajectory to policies (docs/INTERFACES.md), so it is
+  time only and the envs expose no trajectory to policies (docs/INTERFACES.md), so it is
   extrapolated at constant acceleration, ``q_r(t + tau) = q_d + qd_d tau + qdd_d tau^2 / 2``;
-- the configuration limits of the nominal model as bounds of the predicted states;
-- warm start from the previous solution shifted by one step (primal and multipliers), the
-  first step from the extrapolated reference; IPOPT with ``max_iter`` / ``max_cpu_time``
-  caps (``configs/baselines/mpc.yaml``). When a solve stops early its last iterate is used
-  (clipped to the box) and :attr:`NonlinearMPC.solver_failures` counts it.
+- offset-free: the plant differs from the nominal model (``mismatch``: masses and
+  stiffnesses +-20 %), and on the light curvature DOFs a 20 % stiffness error accelerates the
+  arm out of its limits within a few control periods. A disturbance force ``d`` (held over
+  the horizon) absorbs it: after each step ``d += disturbance_gain (p_measured -
+  p_predicted) / dt``, what the last plan's first step mispredicted, clipped to the box;
+- Gauss-Newton: IPOPT gets the cost's (constant) Hessian only; the constraint Jacobian is
+  built with its common subexpressions merged. Warm start from the previous solution
+  shifted by one step (primal and multipliers), the first from the extrapolated reference;
+  ``max_iter`` / ``max_cpu_time`` caps (``configs/baselines/mpc.yaml``). A solve that stops
+  early gives its last iterate (clipped to the box); :attr:`NonlinearMPC.solver_failures`
+  counts them.
 
-Per step the wall time of :meth:`~NonlinearMPC.command` is appended to
-:attr:`NonlinearMPC.solve_times` (seconds, since :meth:`reset`); the leaderboard reports its
-p50/p99 per cell. Only the observation and the env's ``nominal_model`` are used; the planar
-arm (``OctArm/ConfigTracking-v0``) only.
+At a control rate above ``1 / sample_time`` (tracking_thesis's 1 kHz) a solve runs every
+``hold`` control periods and its force is held in between. The wall time of each solve is
+appended to :attr:`NonlinearMPC.solve_times` (seconds, since :meth:`reset`); the
+leaderboard reports its p50/p99 per cell. Only the observation and the env's
+``nominal_model`` are used; the planar arm (``OctArm/ConfigTracking-v0``) only.
 """
 
 from __future__ import annotations
@@ -150,13 +157,18 @@ class NonlinearMPC(TrackingPolicy):
 
     Args:
         env: an ``OctArm/ConfigTracking-v0`` env (only its policy attributes are read).
-        horizon: prediction steps of one control period each (>= 1).
+        horizon: prediction steps of ``sample_time`` each (>= 1).
         n_nodes: Gauss-Legendre nodes per section of the CasADi model (>= 2).
-        q_weight, qd_weight: stage weights of the configuration [1/(m^2), m^2] and velocity
-            errors, a number or one per DOF in the order ``[s1, k1, s2, k2, s3, k3]``.
+        q_weight, qd_weight: stage weights of the configuration and velocity errors (>= 0),
+            a number or one per DOF in the order ``[s1, k1, s2, k2, s3, k3]``.
         acc_weight: weight of the acceleration's deviation from ``qdd_d``, likewise (> 0).
         terminal_weight: factor on the last step's state weights (> 0).
         state_bounds: keep the predicted configurations inside the model's limits.
+        hessian: ``"gauss_newton"`` (the cost's Hessian) or ``"exact"`` (with the model's
+            curvature; several times slower).
+        disturbance_gain: the update fraction of the disturbance force in [0, 1] (0: off).
+        sample_time: the plan's step and the period of the solves [s], rounded to a multiple
+            of the env's control period (at least one).
         max_iter, max_cpu_time: IPOPT's caps per solve (iterations, seconds).
         tol: IPOPT's convergence tolerance.
         ipopt_options: further IPOPT options (name -> value), over the warm-start settings.

@@ -2,18 +2,18 @@
 
 The same Lagrangian and the same Gauss-Legendre quadrature in the material coordinate ``u``
 as the compiled reference kernel ``PlanarPCC(params, n_nodes=N)`` (tested equal to it to
-1e-12, including ``k = 0``), but symbolic: the solver gets exact first and second derivatives
-from CasADi's algorithmic differentiation. Only the positions are written out; the Jacobians
-are derived::
+1e-12, including ``k = 0``), but symbolic: only the positions and the energies are written
+out, everything else is CasADi's algorithmic differentiation (exact derivatives for the
+solver)::
 
     p_i(u) = P_{i-1} + R(Theta_{i-1}) u s_i F(u k_i s_i),  F(a) = ((1 - cos a)/a, sin a/a)
-                                                                       thesis (2.5), (2.7), (2.12)
-    J = dp/dq,  Jdot qd = d(J qd)/dq qd
-    M = sum_i m_i int (J^T J + (r_i^2/4) j_th^T j_th) du
-    h = sum_i m_i int (J^T (Jdot qd - g) + (r_i^2/4) j_th^T (j_th_dot qd)) du + B + E + D qd
-                                                                       thesis (3.3)
+                                                                 thesis (2.5), (2.7), (2.12)
+    T = 1/2 sum_i m_i int (|dp_i/dt|^2 + (r_i^2/4) (dTheta_i/dt)^2) du,   V = V_elastic + V_gravity
+    M qd = dT/dqd,   M qdd + [d(M qd)/dq qd - dT/dq + dV/dq + D qd] = tau    thesis (3.3)
 
-``F`` has a series branch for ``|a| < 0.5`` (exact and finite at ``k = 0``), as the kernel.
+the bracket being ``h = C qd + G + B + E + D qd``. ``F`` has a series branch near ``a = 0``
+(exact and finite at ``k = 0``). Common subexpressions are merged (``casadi.cse``) before
+each derivative: the solver's Jacobians are about half as long.
 """
 
 from __future__ import annotations

@@ -94,6 +94,7 @@ policies:
   computed_torque_pd_lag_comp: {overrides: {}}              # pneumatic lag compensated
   sliding_mode_boundary_layer_lag_comp: {overrides: {}}
   computed_torque_pid: {overrides: {}}                      # integral action (rig's static force error)
+  mpc: {overrides: {}}                                      # nonlinear MPC, planar tracking only (solves at 100 Hz)
   teleop_feedback_linearization: {overrides: {}}
   resolved_rate_self_motion: {overrides: {}}
   resolved_rate_reach: {overrides: {}}

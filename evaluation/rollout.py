@@ -138,6 +138,7 @@ def rollout(env: TaskEnv, policy: Policy, seed: int | None = 0, max_steps: int |
             ro.terminated, ro.truncated = bool(terminated), bool(truncated)
             break
     ro.policy_saturation_rate = float(getattr(policy, "saturation_rate", math.nan))
-    if getattr(policy, "solve_times", None) is not None:  # an optimizing policy's record
-        ro.extra["solve_times"] = np.asarray(policy.solve_times, dtype=float)  # type: ignore[attr-defined]
+    times = getattr(policy, "solve_times", None)  # an optimizing policy's record
+    if times is not None:
+        ro.extra["solve_times"] = np.asarray(times, dtype=float)
     return ro

@@ -13,8 +13,10 @@ from octarm_gym.envs.tasks import BY_ID, RIG_IDS
 from octarm_gym.hardware.runner import run_policy
 
 SECONDS = 10.0
+# mpc does not model the regulators' pressure lag: it trips a hard limit within 0.5 s on the rig
+# (README "Baselines"); it is ranked there, not deployed
 CASES = [(tid, name) for tid in RIG_IDS for name in BASELINES
-         if BY_ID[tid].family in baseline_tasks(name)]
+         if BY_ID[tid].family in baseline_tasks(name) and name != "mpc"]
 FIXED = {"random": {"seed": 0}}  # the draws of an unseeded default, made repeatable
 
 

@@ -1,6 +1,6 @@
-# Nonlinear MPC on the nominal model (baselines/mpc.py: CasADi + IPOPT, multiple shooting on
-# the inverse dynamics, one implicit-midpoint step per control period). Weights in the order
-# [s1, k1, s2, k2, s3, k3]; a number means the same weight for every DOF.
+# Nonlinear MPC on the nominal model (baselines/mpc.py: CasADi + IPOPT, multiple shooting with
+# one implicit-midpoint step per sample, Gauss-Newton, an estimated disturbance force). Weights
+# in the order [s1, k1, s2, k2, s3, k3]; a number means the same weight for every DOF.
 horizon: 6               # prediction steps of one control period each (6 x 10 ms at 100 Hz)
 n_nodes: 2               # Gauss-Legendre nodes per section of the CasADi model (0.7 % model error)
 q_weight: [2000.0, 100.0, 2000.0, 100.0, 2000.0, 100.0]   # configuration error, 1/m^2 and m^2
