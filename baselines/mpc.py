@@ -56,10 +56,7 @@ from octarm_gym.baselines.mpc_model import PlanarModelCasadi
 from octarm_gym.envs.interfaces import TaskEnv
 from octarm_gym.model.params import PlanarParams
 
-__all__ = ["HESSIANS", "NonlinearMPC", "MPCProblem"]
-
-# "gauss_newton": the cost's (constant) Hessian; "exact": with the model's curvature
-HESSIANS = ("gauss_newton", "exact")
+__all__ = ["NonlinearMPC", "MPCProblem"]
 
 
 class MPCProblem:
@@ -72,8 +69,7 @@ class MPCProblem:
 
     def __init__(self, params: PlanarParams, scale: tuple[float, ...], dt: float, horizon: int,
                  n_nodes: int, weights: tuple[tuple[float, ...], ...], terminal_weight: float,
-                 state_bounds: bool, hessian: str,
-                 solver_options: tuple[tuple[str, Any], ...]) -> None:
+                 state_bounds: bool, solver_options: tuple[tuple[str, Any], ...]) -> None:
         n = params.n_dof
         self.n, self.horizon, self.dt = n, horizon, dt
         self.scale = np.asarray(scale, dtype=float)
@@ -108,12 +104,12 @@ class MPCProblem:
                             ["x", "p"], ["g", "jac_g_x"])
         opts: dict[str, Any] = {"print_time": False, "jac_g": jac_g,
                                 "ipopt": {"print_level": 0, "sb": "yes", **dict(solver_options)}}
-        if hessian == "gauss_newton":  # the cost's Hessian alone (constant): no model curvature
-            lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", 2 * n * horizon)
-            hess = lam_f * ca.triu(ca.hessian(cost, x)[0])
-            opts["hess_lag"] = ca.Function("nlp_hess_l", [x, par, lam_f, lam_g], [hess],
-                                           ["x", "p", "lam_f", "lam_g"],
-                                           ["triu_hess_gamma_x_x"])
+        # Gauss-Newton: the cost's Hessian alone (constant), no model curvature (the exact
+        # Hessian differentiates the model once more and is several times slower)
+        lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", 2 * n * horizon)
+        hess = lam_f * ca.triu(ca.hessian(cost, x)[0])
+        opts["hess_lag"] = ca.Function("nlp_hess_l", [x, par, lam_f, lam_g], [hess],
+                                       ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
         self.solver = ca.nlpsol("mpc", "ipopt", nlp, opts)
         self.width = 3 * n  # decision variables per step
         self.g_width = 2 * n
@@ -144,7 +140,7 @@ class MPCProblem:
 
 @lru_cache(maxsize=8)
 def _problem(*key: Any) -> MPCProblem:
-    """One :class:`MPCProblem` per arm and setting in a process (building one takes ~1 s)."""
+    """One :class:`MPCProblem` per arm and setting in a process (building one takes seconds)."""
     return MPCProblem(*key)
 
 
@@ -164,8 +160,6 @@ class NonlinearMPC(TrackingPolicy):
         acc_weight: weight of the acceleration's deviation from ``qdd_d``, likewise (> 0).
         terminal_weight: factor on the last step's state weights (> 0).
         state_bounds: keep the predicted configurations inside the model's limits.
-        hessian: ``"gauss_newton"`` (the cost's Hessian) or ``"exact"`` (with the model's
-            curvature; several times slower).
         disturbance_gain: the update fraction of the disturbance force in [0, 1] (0: off).
         sample_time: the plan's step and the period of the solves [s], rounded to a multiple
             of the env's control period (at least one).
@@ -180,7 +174,7 @@ class NonlinearMPC(TrackingPolicy):
     def __init__(self, env: TaskEnv, horizon: int = 10, n_nodes: int = 4,
                  q_weight: Any = 1.0, qd_weight: Any = 0.0, acc_weight: Any = 1e-4,
                  terminal_weight: float = 1.0, state_bounds: bool = True,
-                 hessian: str = "gauss_newton", disturbance_gain: float = 0.5,
+                 disturbance_gain: float = 0.5,
                  sample_time: float = 0.01, max_iter: int = 20,
                  max_cpu_time: float = 0.05, tol: float = 1e-6,
                  ipopt_options: dict[str, Any] | None = None) -> None:
@@ -202,9 +196,6 @@ class NonlinearMPC(TrackingPolicy):
             raise ValueError(f"{self.name}: disturbance_gain must be in [0, 1], "
                              f"got {disturbance_gain!r}")
         self.disturbance_gain = float(disturbance_gain)
-        if hessian not in HESSIANS:
-            raise ValueError(f"{self.name}: hessian must be one of {list(HESSIANS)}, "
-                             f"got {hessian!r}")
         if int(max_iter) != max_iter or max_iter < 1 or not max_cpu_time > 0 or not tol > 0:
             raise ValueError(f"{self.name}: max_iter must be an integer >= 1, max_cpu_time and "
                              f"tol > 0, got {max_iter!r}, {max_cpu_time!r}, {tol!r}")
@@ -218,7 +209,7 @@ class NonlinearMPC(TrackingPolicy):
         options = {"max_iter": int(max_iter), "max_cpu_time": float(max_cpu_time),
                    "tol": float(tol), "warm_start_init_point": "yes",
                    "warm_start_bound_push": 1e-6, "warm_start_mult_bound_push": 1e-6,
-                   "hessian_constant": "yes" if hessian == "gauss_newton" else "no",
+                   "hessian_constant": "yes",
                    **ipopt_options}
         if not sample_time > 0:
             raise ValueError(f"{self.name}: sample_time must be > 0, got {sample_time!r}")
@@ -228,7 +219,7 @@ class NonlinearMPC(TrackingPolicy):
         self.horizon = int(horizon)
         self.problem = _problem(params, _tuple(self.action_scale), self.sample_time,
                                 self.horizon, int(n_nodes), tuple(_tuple(w) for w in weights),
-                                float(terminal_weight), state_bounds, hessian,
+                                float(terminal_weight), state_bounds,
                                 tuple(sorted(options.items())))
         self.solve_times: list[float] = []
         self.solver_failures = 0

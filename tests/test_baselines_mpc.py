@@ -103,7 +103,6 @@ def test_at_1_khz_the_mpc_solves_every_sample_time_and_holds_the_force_between()
 def test_bad_options_and_tasks_are_refused_before_the_solver_is_built():
     env = gym.make("OctArm/ConfigTracking-v0")
     for key, value, needle in [("horizon", 0, "horizon"), ("n_nodes", 1, "n_nodes"),
-                               ("hessian", "bfgs", "hessian"),
                                ("disturbance_gain", 2.0, "disturbance_gain"),
                                ("acc_weight", 0.0, "acc_weight"),
                                ("q_weight", [1.0, 2.0], "q_weight")]:

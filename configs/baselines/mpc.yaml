@@ -12,7 +12,6 @@ state_bounds: true       # predicted configurations inside the model's limits
 max_iter: 3
 max_cpu_time: 0.05       # s
 tol: 1.0e-6
-hessian: gauss_newton    # the cost's Hessian (constant); "exact" adds the model's curvature (slow)
 # offset-free MPC: a disturbance force d, held over the horizon, is updated each step by this
 # fraction of what the last plan's predicted momentum missed (0: off; 1: dead-beat)
 disturbance_gain: 0.8
