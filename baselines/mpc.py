@@ -235,6 +235,21 @@ class NonlinearMPC(TrackingPolicy):
         self._disturbance = []
         self._steps = 0
 
+    def predict(self, observation: Any, state: Any = None,
+                episode_start: np.ndarray | None = None, deterministic: bool = True
+                ) -> tuple[np.ndarray, Any]:
+        """As :meth:`BaselinePolicy.predict`; ``episode_start`` rows also drop their warm start
+        and their disturbance estimate (and when all rows start, this step solves)."""
+        if episode_start is not None:
+            start = np.asarray(episode_start, dtype=bool).reshape(-1)
+            if start.shape[0] == len(self._warm):
+                for b in np.flatnonzero(start):
+                    self._warm[b] = None
+                    self._disturbance[b] = np.zeros(self.n_dof)
+                if start.all():  # every row starts over: solve now, not at the next sample
+                    self._steps = 0
+        return super().predict(observation, state, episode_start, deterministic)
+
     def command(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
         if len(self._warm) != obs.shape[0]:
             self._warm = [None] * obs.shape[0]

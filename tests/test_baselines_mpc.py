@@ -91,13 +91,17 @@ def test_at_1_khz_the_mpc_solves_every_sample_time_and_holds_the_force_between()
     mpc = make_baseline("mpc", env, horizon=2, sample_time=0.005)
     obs, _ = env.reset(seed=0)
     actions = []
-    for _ in range(10):
+    for _ in range(12):
         action, _ = mpc.predict(obs)
         actions.append(action)
         obs, *_ = env.step(action)
-    assert mpc.hold == 5 and len(mpc.solve_times) == 2
+    assert mpc.hold == 5 and len(mpc.solve_times) == 3
     assert all(np.array_equal(actions[0], a) for a in actions[:5])
-    assert all(np.array_equal(actions[5], a) for a in actions[5:])
+    assert all(np.array_equal(actions[5], a) for a in actions[5:10])
+    assert np.any(mpc._disturbance[0] != 0)
+    # a new episode mid-hold: solved at once, from a cold start (no disturbance estimate)
+    mpc.predict(env.reset(seed=1)[0], episode_start=np.array([True]))
+    assert len(mpc.solve_times) == 4 and not np.any(mpc._disturbance[0])
 
 
 def test_bad_options_and_tasks_are_refused_before_the_solver_is_built():
