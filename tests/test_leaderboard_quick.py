@@ -40,7 +40,7 @@ def test_a_bad_baseline_override_stops_the_run(tmp_path, capsys, monkeypatch):
     assert ("octarm: error: policy 'computed_torque_pd' on task 'tracking_sines' (overrides "
             "{'kp_bogus': 3}): baseline 'computed_torque_pd': unknown override(s) ['kp_bogus']; "
             "allowed keys are ['actuator_aware', 'integral_gain', 'integral_limit', 'kp', 'kv', "
-            "'lead_bound']") == err[0]
+            "'lead_bound', 'stiffness_feedback']") == err[0]
     assert not (tmp_path / "out").exists()
 
 
