@@ -1,6 +1,6 @@
 OctArm/ConfigTracking-v0:
   n_envs: 16
-  n_timesteps: 100000.0
+  n_timesteps: 400000.0
   policy: MlpPolicy
   normalize: true
   n_steps: 256
@@ -21,12 +21,12 @@ OctArm/ConfigTracking-v0:
       mass: [0.85, 1.15]
       ke: [0.85, 1.15]
       kb: [0.85, 1.15]
-      force_gain: [0.98, 1.02]
+      force_gain: [0.95, 1.05]
       time_constant: [0.8, 1.6]
   env_wrapper:
-  - octarm_gym.agents.residual_env.ResidualAction: {residual_to: computed_torque_pd,
+  - octarm_gym.agents.residual_env.ResidualAction: {residual_to: computed_torque_pid,
       residual_scale: 0.2}
 octarm: {algo: ppo, seed: 0, device: cpu, torch_threads: 1, torch_mkldnn: false, checkpoint_freq: 20000,
   keep_checkpoints: 2, eval_freq: 20000, eval_episodes: 5, eval_task: tracking_sines,
-  eval_scenario: pneumatic, eval_episode_seconds: null, log_interval: null, tensorboard: true,
+  eval_scenario: rig, eval_episode_seconds: null, log_interval: null, tensorboard: true,
   description: ''}
