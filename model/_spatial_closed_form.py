@@ -24,9 +24,11 @@ inputs into its bending frame, adds its terms and carries the frames to its tip
 (torsion-free, thesis (2.21)). The direction ``(kx, ky)/|k|`` is exact in floating point for
 any ``|k| > 0``, and at ``k = 0`` every term is independent of it.
 
-``C qd`` is the velocity-product force of the recursion; the matrix ``C`` of thesis (3.3)
-(``C = sum m int J^T Jdot du`` plus the rotary terms of :func:`._spatial_kernels._rotary`) is
-not produced here (see :func:`terms_batch`).
+``C qd`` is the velocity-product force of the recursion (:func:`section_rates`); the matrix
+``C`` of thesis (3.3) (``C = sum m int J^T Jdot du`` plus the rotary terms of
+:func:`._spatial_kernels._rotary`, so that ``Mdot - 2C`` is skew) is one sweep of the bilinear
+form ``C(q, x) y`` per column (:func:`section_rates_bilinear`, the same derivation with two
+velocities).
 """
 
 from __future__ import annotations
@@ -458,6 +460,378 @@ def section_rates(s, th, rr, sd, kn, kb, o0, o1, o2, al0, al1, al2, C1, C2):
     return (fV0, fV1, fV2, fO0, fO1, fO2, fD0, fD1, fD2, H10, Wd10, H11, Wd11, H12, Wd12)
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def section_rates_bilinear(s, th, rr, sd, kn, kb, o0, o1, o2, sdy, kny, kby, oy0, oy1, oy2,
+                           al0, al1, al2, C1, C2):
+    """:func:`section_rates` as the bilinear form of ``C(q, x) y`` (generated from the same
+    derivation): rates ``x`` = ``(sd, kn, kb)``, base angular velocity ``o``; ``y`` =
+    ``(sdy, kny, kby)``, ``oy``; ``al = Jwdot(x) y`` of the base. The point terms are
+    ``Jdot(x) y = alpha x d + Omega_y x (Omega_x x d) + Omega_x x delta_y + Omega_y x delta_x +
+    d2d/dq2 [x, y]`` and the rotary ``I Jwdot(x) y + omega_x x I omega_y`` (the matrix ``C`` of
+    :func:`._spatial_kernels.section_integrals`); ``y = x`` gives :func:`section_rates`."""
+    x0 = o1*sdy
+    x1 = oy1*sd
+    x2 = C1[2]*s
+    x3 = C1[2]*x0
+    x4 = C1[2]*x1
+    x5 = kn*sdy
+    x6 = C1[1]*s
+    x7 = x5*x6
+    x8 = kny*sd
+    x9 = x6*x8
+    x10 = oy2*x2
+    x11 = 2*x2
+    x12 = C1[3]*s
+    x13 = 2*x12
+    x14 = o1*oy1
+    x15 = x12*x14
+    x16 = o2*oy2
+    x17 = x12*x16
+    x18 = s**2
+    x19 = C1[3]*x18
+    x20 = kb*oy2
+    x21 = kby*x19
+    x22 = 1/s
+    x23 = sd*sdy
+    x24 = x22*x23
+    x25 = C1[1]*x24
+    x26 = C1[2]*th
+    x27 = 2*x24
+    x28 = C1[3]*th
+    x29 = s**3
+    x30 = kn*x29
+    x31 = kny*x30
+    x32 = x28*x31
+    x33 = kn*oy1
+    x34 = x19*x33
+    x35 = kny*o1
+    x36 = x19*x35
+    x37 = kb*kby
+    x38 = C1[4]*x29
+    x39 = th*x38
+    x40 = x37*x39
+    x41 = kn*kny
+    x42 = x39*x41
+    x43 = C1[4]*x18
+    x44 = x33*x43
+    x45 = 2*th
+    x46 = x35*x43
+    x47 = th*x37
+    x48 = C1[5]*x29
+    x49 = 3*x48
+    x50 = C1[5]*th
+    x51 = o0*sdy
+    x52 = oy0*sd
+    x53 = C1[2]*x52
+    x54 = C1[1]*x51
+    x55 = al0*x2
+    x56 = kb*sdy
+    x57 = kby*sd
+    x58 = o1*x10
+    x59 = o2*sdy
+    x60 = oy2*sd
+    x61 = x26*x60
+    x62 = al2*th
+    x63 = x12*x56
+    x64 = x12*x57
+    x65 = x28*x59
+    x66 = th*x12
+    x67 = o1*oy0
+    x68 = x66*x67
+    x69 = C1[2]*x18
+    x70 = kn*oy2
+    x71 = x69*x70
+    x72 = kny*x69
+    x73 = 2*x19
+    x74 = kny*o2
+    x75 = th*x19
+    x76 = kn*oy0
+    x77 = x75*x76
+    x78 = kny*o0
+    x79 = kb*kny
+    x80 = x39*x79
+    x81 = kby*kn
+    x82 = x39*x81
+    x83 = 2*x43
+    x84 = th*x83
+    x85 = th*x79
+    x86 = kby*x30
+    x87 = 3*x50
+    x88 = o0*oy0
+    x89 = x14*x2
+    x90 = C1[3]*x29
+    x91 = x37*x90
+    x92 = x38*x41
+    x93 = th*x2
+    x94 = C1[4]*th
+    x95 = s*x94
+    x96 = 2*x95
+    x97 = al1*th
+    x98 = kb*oy0
+    x99 = o2*oy0
+    x100 = -o0*x21 + x12*x97 - x19*x98 - x66*x99
+    x101 = (3/2)*rr
+    x102 = (1/2)*rr
+    x103 = C2[1]*x102
+    x104 = rr*x56
+    x105 = (3/4)*rr
+    x106 = oy2*x101
+    x107 = oy1*rr
+    x108 = C1[1]*x56
+    x109 = C2[2]*rr
+    x110 = C2[2]*s
+    x111 = C1[1]*x57
+    x112 = 3*rr
+    x113 = C1[2]*x112
+    x114 = (1/2)*x104
+    x115 = o1*oy2
+    x116 = C2[2]*x102
+    x117 = C2[3]*s
+    x118 = s*x105
+    x119 = (5/4)*rr
+    x120 = s*x119
+    x121 = th*x67
+    x122 = al0*x18
+    x123 = 2*C2[3]
+    x124 = s*x103
+    x125 = x102*x110
+    x126 = s*th
+    x127 = x123*x126
+    x128 = 2*C2[4]
+    x129 = x126*x128
+    x130 = s*x109
+    x131 = th*x76
+    x132 = th*x78
+    x133 = x38*x70
+    x134 = o2*x38
+    x135 = kny*x134
+    x136 = x123*x18
+    x137 = x123*x29
+    x138 = 4*C2[4]
+    x139 = x138*x18
+    x140 = x18*x56
+    x141 = x18*x57
+    x142 = 6*C2[4]
+    x143 = x29*x70
+    x144 = x142*x29
+    x145 = kb*x107
+    x146 = kby*o1
+    x147 = rr*x117
+    x148 = s**4
+    x149 = x148*x79
+    x150 = C1[6]*x45
+    x151 = x148*x81
+    x152 = (1/4)*rr*x22
+    x153 = C2[0]*x152
+    x154 = C2[1]*x152
+    x155 = oy0*x30
+    x156 = th*x138
+    x157 = x138*x29
+    x158 = 8*C2[5]
+    x159 = th*x149
+    x160 = th*x151
+    x161 = 12*C2[5]
+    x162 = th*x161
+    x163 = x161*x29
+    x164 = 40*C2[6]
+    x165 = th*x22
+    x166 = x165*x59
+    x167 = x165*x60
+    x168 = x75*x79
+    x169 = th*x21
+    x170 = kn*x169
+    x171 = th*x43
+    x172 = rr*x171
+    x173 = rr*x136
+    x174 = th*x81
+    x175 = x142*x18
+    x176 = rr*x85
+    x177 = x18*x81
+    x178 = al1*rr
+    x179 = al1*x18
+    x180 = C1[3]*x179
+    x181 = oy0*x101
+    x182 = x0*x12
+    x183 = x1*x12
+    x184 = x23*x28
+    x185 = x5*x83
+    x186 = x8*x83
+    x187 = 2*x23
+    x188 = x187*x94
+    x189 = x148*x41
+    x190 = th*x88
+    x191 = C1[5]*x148
+    x192 = th*x189
+    x193 = C1[6]*x192
+    x194 = 2*x48
+    x195 = th*x194
+    x196 = kby*o0
+    x197 = th*x49
+    x198 = x189*x50
+    x199 = kby*o2
+    x200 = o0*oy2
+    x201 = x103*x200
+    x202 = x103*x99
+    x203 = th*x16
+    x204 = th*x158*x29
+    x205 = x112*x2
+    x206 = x148*x47
+    x207 = 16*C2[6]
+    x208 = rr*x98
+    x209 = rr*x47
+    x210 = x112*x196
+    x211 = rr*x196
+    x212 = (kb*rr*x10 + kby*x134 - x109*x190 + x109*x203 + x127*x208 + x127*x211 + x130*x199 +
+            x130*x20 + x136*x200 + x136*x99 + x139*x190 - x139*x203 - x139*x209 - x157*x199 -
+            x157*x20 - x196*x204 - x199*x205 + x20*x38 - x201 - x202 + x203*x43 - x204*x98 +
+            x206*x207 + x208*x66 + x209*x83 - x210*x66)
+    x213 = C2[3]*th
+    x214 = rr*x213
+    x215 = x112*x57
+    x216 = th*x109
+    x217 = th*x70
+    x218 = th*x74
+    x219 = C1[4]*x148
+    x220 = 2*x38
+    x221 = 5*x191
+    x222 = 20*C2[5]
+    x223 = kb*x72
+    x224 = x69*x81
+    x225 = x109*x18
+    x226 = C2[3]*x112
+    x227 = th*x139
+    x228 = 4*C2[5]
+    x229 = th*x228
+    x230 = x105*x52
+    x231 = x116*x51
+    x232 = x116*x52
+    x233 = (1/2)*x178
+    x234 = C1[4]*s
+    x235 = x128*x18
+    x236 = 2*C1[5]
+    x237 = x29*x37
+    x238 = (1/3)*rr
+    x239 = rr*x20
+    x240 = x18*x50
+    x241 = x112*x199
+    x242 = rr*x37
+    x243 = x18*x229
+    x244 = x105*x200
+    x245 = x238*x5
+    x246 = x238*x8
+    x247 = x105*x99
+    x248 = x116*x200
+    x249 = x116*x99
+    x250 = x18*x236
+    x251 = th*x48
+    x252 = C2[3]*rr
+    x253 = x161*x18
+    x254 = x150*x29
+    x255 = 24*C2[6]
+    x256 = th*x255*x29
+    x257 = 2*rr
+    x258 = rr*s*x123
+    x259 = x228*x29
+    x260 = x148*x161
+    x261 = th*x191
+    x262 = s**5
+    x263 = 5*C1[7]
+    x264 = x207*x262
+    x265 = x148*x255
+    x266 = C1[0]*s
+    fV0 = (C1[1]*x0 + C1[1]*x1 + al1*x2 + o0*x10 - o2*x21 - th*x15 - th*x17 + th*x25 - th*x34 -
+           th*x36 - x11*x5 - x11*x8 + x13*x5 + x13*x8 - x19*x20 - x26*x27 + x27*x28 - x3 -
+           6*x31*x50 - x32 - x4 - x40 + 4*x42 + x44*x45 + x45*x46 + x47*x49 + x7 + x9)
+    fV1 = (-C1[1]*x52 + C1[2]*x51 + o2*x72 + x12*x62 + x2*x56 + x2*x57 + x26*x59 - x28*x60 +
+           x49*x85 + x53 - x54 - x55 + x58 + x61 - x63 - x64 - x65 + x68 - x70*x73 + x71 - x73*x74
+           + x75*x78 - x76*x84 + x77 - x78*x84 - x80 - x82 + x86*x87)
+    fV2 = (C1[0]*sd*sdy*x22 + 2*C1[2]*sd*sdy*x22 - C1[2]*x31 + 4*C1[3]*kn*kny*x29 +
+           2*C1[3]*kn*oy1*x18 + 2*C1[3]*kn*s*sdy*th + 2*C1[3]*kny*o1*x18 + 2*C1[3]*kny*s*sd*th +
+           C1[3]*o1*sdy*th + C1[3]*oy1*sd*th + 2*C1[4]*kb*kby*x29 - o1*x72 - th*x3 - th*x4 - x100
+           - x2*x88 - 2*x25 - x33*x69 - x5*x93 - x5*x96 - x8*x93 - x8*x96 - x89 - x91 - 6*x92)
+    fO0 = (-C1[2]*x104 + C2[1]*x114 - C2[2]*x114 + al0*x101 - al0*x103 + o1*x106 - o2*x107 +
+           rr*th*x142*x177 + rr*x108 - rr*x168 + x103*x115 + x103*x166 + x103*x167 + x103*x57 -
+           5/4*x104 + x105*x167 + x105*x57 + x109*x121 + x109*x62 + x110*x51 + x110*x52 -
+           x111*x112 + x112*x146*x66 + x112*x170 + x113*x57 - x115*x136 - x116*x166 - x116*x167 -
+           x116*x57 - x117*x51 - x117*x52 + x118*x70 - x119*x166 - x120*x74 - x121*x139 + x121*x43
+           + x122*x123 + x124*x70 + x124*x74 - x125*x70 - x125*x74 - x127*x59 - x127*x60 +
+           x128*x140 + x128*x141 + x129*x59 + x129*x60 + x130*x131 + x130*x132 - x131*x147 -
+           x132*x147 - x132*x157 + x132*x163 - x133 - x135 - x136*x56 - x136*x57 - x137*x70 -
+           x137*x74 - x139*x62 + x142*x143 + x144*x74 - x145*x66 + x149*x150 + x150*x151 -
+           x153*x51 - x153*x52 + x154*x51 + x154*x52 - x155*x156 + x155*x162 + x158*x159 +
+           x158*x160 - x159*x164 - x160*x164 - x172*x79 - 5*x172*x81 - x173*x174 - x173*x85 +
+           x175*x176 + x43*x62)
+    fO1 = (-o0*x106 + o2*x181 + oy1*x30*x87 + x0*x2 + x1*x2 + x102*x5 + x102*x8 + x178 + 2*x180 -
+           x182 - x183 - 2*x184 + x185 + x186 + x188 - x189*x94 - x190*x43 - x191*x47 - 4*x193 +
+           x195*x196 + x195*x98 + x197*x35 + 4*x198 + x212 + x23*x26 - x33*x39 - x35*x39 + x5*x69
+           - x5*x73 + x69*x8 - x73*x8 - x73*x99)
+    fO2 = (C1[3]*x155 - C2[2]*th*x104 + al0*th*x109 + al2*x101 + al2*x103 - al2*x136 + al2*x73 -
+           5*kn*rr*x21 + o0*x107 - o1*x181 - rr*x19*x79 - rr*x223 + sd*x10 - th*x133 - th*x135 +
+           x103*x165*x51 + x103*x165*x52 + x103*x67 + x104*x213 - x104*x26 + x104*x28 - x109*x177
+           - x110*x59 - x110*x60 + x112*x224 - x115*x171 - x115*x216 + x115*x227 + x117*x59 +
+           x117*x60 - x118*x76 + x119*x165*x51 - x12*x59 - x12*x60 + x120*x78 - x122*x156 +
+           x122*x94 - x123*x155 + x124*x76 + x124*x78 - x125*x76 - x125*x78 - x127*x51 - x127*x52
+           + x129*x51 + x129*x52 - x130*x217 - x130*x218 - x136*x67 - x137*x78 + x138*x149 +
+           x138*x151 - x140*x229 + x140*x50 - x141*x229 + x141*x50 + x142*x155 - x143*x162 +
+           x144*x78 - x145*x2 + x146*x205 + x147*x217 + x147*x218 - x149*x222 - x151*x222 +
+           x153*x59 + x153*x60 - x154*x59 - x154*x60 + x157*x217 + x157*x218 - x163*x218 -
+           x165*x230 - x165*x231 - x165*x232 - x171*x56 - x171*x57 + x177*x226 + x18*x226*x79 +
+           x197*x70 + x197*x74 + x2*x59 + x214*x57 + x215*x26 - x215*x28 - x216*x57 - x219*x79 -
+           x219*x81 - x220*x76 - x220*x78 + x221*x79 + x221*x81 - x225*x79 + x227*x56 + x227*x57 +
+           x51*x66 - x51*x95 + x52*x66 - x52*x95 + x67*x73 + x78*x90)
+    fD0 = (-C1[1]*x208 + C1[1]*x210 + C1[2]*x208 - o2*x10 + s*x238*x37 + x100 - x103*x196 -
+           x103*x98 + x105*x98 - x11*x242 + x110*x16 - x110*x88 - x113*x196 + x116*x196 + x116*x98
+           - x117*x16 + x117*x88 - x119*x196 + x127*x200 + x127*x99 - x129*x200 - x129*x99 +
+           x13*x242 + x130*x37 + x136*x196 + x136*x98 - x147*x37 + x15 - x153*x16 + x153*x88 +
+           x154*x16 - x154*x88 - x157*x37 - x165*x201 - x165*x202 + x165*x233 - x165*x244 +
+           x165*x245 + x165*x246 + x165*x247 + x165*x248 + x165*x249 + x17 + x171*x199 + x171*x20
+           - x194*x37 - x196*x235 + x196*x43 - x199*x214 + x199*x216 - x199*x227 - x199*x240 +
+           x199*x243 - x20*x214 + x20*x216 - x20*x227 - x20*x240 + x20*x243 + x220*x37 + x228*x237
+           - x234*x97 - x235*x98 + x236*x31 + x239*x26 - x239*x28 - x241*x26 + x241*x28 - x34 -
+           x36 + x43*x98 + x44 + x46 - x89 - 2*x92 + x95*x99)
+    fD1 = (s*(-C1[4]*x179 - 3*C1[5]*x18*x203 - 3*C1[6]*x206 - 10*C1[7]*x192 + 7*C1[7]*x206 -
+           48*C2[7]*x206 - x0*x234 - x1*x234 - x117*x239 - x12*x239 + x12*x241 - x129*x208 -
+           x129*x211 + x14*x171 - 3*x14*x240 - x147*x199 + x163*x199 + x163*x20 - x175*x200 -
+           x175*x99 + x18*x209*x228 + x180 + x182 + x183 + x184 - x185 - x186 + x187*x50 - x188 +
+           x19*x5 + x19*x8 - x19*x99 + x190*x252 - x190*x253 + 6*x193 + x196*x251 - x196*x254 +
+           x196*x256 - x198 - x199*x49 - x20*x49 + x200*x43 - x203*x252 + x203*x253 - x208*x95 -
+           x209*x250 + x210*x95 + x212 + x233 - x244 + x245 + x246 + x247 + x248 + x249 + x250*x5
+           + x250*x8 + x251*x98 - x254*x98 + x256*x98 + x83*x99))
+    fD2 = (C1[1]*oy0*rr*sd + 2*C1[2]*kb*rr*s*sdy + 2*C1[2]*kby*rr*s*sd + 3*C1[2]*kny*o2*rr*x18 +
+           3*C1[2]*o0*rr*sdy + C1[2]*o2*oy1*rr*s + 3*C1[2]*o2*rr*sdy*th + 2*C1[3]*al2*rr*s*th +
+           C1[3]*kn*oy2*rr*x18 + 3*C1[3]*kny*o0*rr*th*x18 + C1[3]*o0*oy1*rr*s*th +
+           C1[3]*o0*sdy*x18 + C1[3]*oy0*sd*x18 + C1[3]*oy2*rr*sd*th + C1[4]*al0*x29 +
+           C1[4]*kn*oy0*rr*th*x18 + 6*C1[5]*kb*kny*rr*th*x29 + C1[5]*kb*sdy*x29 +
+           6*C1[5]*kby*kn*rr*th*x29 + C1[5]*kby*sd*x29 + 3*C1[5]*kn*oy2*x148 + 3*C1[5]*kny*o2*x148
+           + C1[5]*o2*sdy*th*x18 + C1[5]*oy2*sd*th*x18 + C1[6]*kb*kny*th*x262 +
+           C1[6]*kby*kn*th*x262 + 2*C1[6]*kn*oy0*th*x148 + 2*C1[6]*kny*o0*th*x148 +
+           (1/2)*C2[1]*o0*rr*sdy + (1/2)*C2[1]*oy0*rr*sd + C2[2]*al0*rr*s + C2[3]*kb*rr*s*sdy +
+           C2[3]*kby*rr*s*sd + C2[3]*kn*oy2*rr*x18 + C2[3]*kny*o2*rr*x18 + C2[3]*o2*rr*sdy*th +
+           C2[3]*oy2*rr*sd*th + 4*C2[4]*kb*kny*rr*th*x29 + 4*C2[4]*kb*sdy*x29 +
+           4*C2[4]*kby*kn*rr*th*x29 + 4*C2[4]*kby*sd*x29 + 2*C2[4]*kn*oy0*rr*th*x18 +
+           4*C2[4]*kn*oy2*x148 + 2*C2[4]*kny*o0*rr*th*x18 + 4*C2[4]*kny*o2*x148 +
+           2*C2[4]*o0*sdy*x18 + 4*C2[4]*o1*oy2*x29 + 4*C2[4]*o2*sdy*th*x18 + 2*C2[4]*oy0*sd*x18 +
+           4*C2[4]*oy2*sd*th*x18 + 8*C2[5]*al2*th*x29 + 8*C2[5]*kn*oy0*th*x148 +
+           8*C2[5]*kny*o0*th*x148 + 8*C2[5]*o1*oy0*th*x29 + 80*C2[7]*kb*kny*th*x262 +
+           80*C2[7]*kby*kn*th*x262 - al0*x157 + (5/4)*o0*rr*sdy - rr*x162*x86 - rr*x53 - rr*x58 -
+           rr*x61 - rr*x68 - rr*x71 - rr*x77 - x104*x110 - x112*x171*x78 - x112*x19*x74 - x112*x54
+           - x112*x65 - x115*x130 - x115*x38 - x121*x194 - x121*x258 - x130*x57 - x131*x173 -
+           x131*x265 - x132*x173 - x132*x265 - x136*x51 - x136*x52 - x163*x176 - x171*x59 -
+           x171*x60 - x174*x262*x263 - x174*x264 - x194*x62 - x216*x59 - x216*x60 - x219*x70 -
+           x219*x74 - x225*x70 - x225*x74 - x230 - x231 - x232 - x243*x59 - x243*x60 - x257*x55 -
+           x257*x63 - x257*x64 - x257*x80 - x257*x82 - x258*x62 - x259*x56 - x259*x57 - x260*x70 -
+           x260*x74 - x261*x76 - x261*x78 - x262*x263*x85 - x264*x85 - x38*x56 - x38*x57 - x43*x51
+           - x43*x52)
+    H10 = C1[0]*th*x24 - x237*x28 - x26*x31 + x266*x5 + x266*x8 + 2*x32 + 2*x40 - 2*x42
+    Wd10 = -C1[0]*x57 + C1[2]*kby*kn*th*x18 - x168 - x170 - x56
+    H11 = s*(x108 + x111 - x168 - x170 + x174*x83 + x83*x85)
+    Wd11 = kb*x169 + x5 + x8
+    H12 = (-C1[1]*x31 + 2*C1[2]*kn*kny*x29 - C1[2]*x237 - 2*C1[3]*x31 - th**2*x25 - th*x7 - th*x9
+           + x91)
+    Wd12 = C1[1]*x177 + th*x111 - x223 - x224
+    return (fV0, fV1, fV2, fO0, fO1, fO2, fD0, fD1, fD2, H10, Wd10, H11, Wd11, H12, Wd12)
+
+
 @njit(cache=True, inline="always")
 def _to_bend(J, col, c, sn) -> None:
     """Column ``col`` of ``J (3, .)`` turned by ``Rz(-Phi)`` (``c, sn = cos, sin Phi``)."""
@@ -479,18 +853,20 @@ def _to_tip(J, col, c, sn, ct, st) -> None:
 
 
 @njit(cache=True, error_model="numpy")
-def sweep(q: np.ndarray, qd: np.ndarray, pk: np.ndarray, mode: int, M: np.ndarray,
-          h: np.ndarray, G: np.ndarray, JV: np.ndarray, JO: np.ndarray, F: np.ndarray) -> float:
+def sweep(q: np.ndarray, x: np.ndarray, y: np.ndarray, pk: np.ndarray, mode: int,
+          M: np.ndarray, h: np.ndarray, G: np.ndarray, JV: np.ndarray, JO: np.ndarray,
+          F: np.ndarray) -> float:
     """One pass base -> tip over the sections.
 
-    ``mode`` 0: ``M`` and ``h = C qd + G + B + E + D qd`` (all but ``M qdd``); 1: ``M``,
-    ``h = C qd`` and ``G`` apart; 2: only ``h = C qd``. Returns the gravitational potential
+    ``mode`` 0: ``M`` and ``h = C(q, x) x + G + B + E + D x`` (all but ``M qdd``; ``y``
+    unused); 1: ``M``, ``h = C(q, x) x`` and ``G`` apart; 2: only ``h = C(q, x) y`` (the
+    bilinear form, :func:`section_rates_bilinear`). Returns the gravitational potential
     (modes 0 and 1).
 
     ``JV, JO (3, 3n)`` are workspace: the Jacobians of the section base's velocity and angular
-    velocity in its base frame (columns ``< 3i``), ``F (3, 3)`` the base's angular velocity and
-    bias accelerations ``A``, ``alpha`` (rows), carried along and turned into each section's
-    bending frame. Section ``i`` adds ``m Phi^T S Phi`` to ``M`` and ``m Phi^T f`` to ``h``, with
+    velocity in its base frame (columns ``< 3i``); ``F (3, 4)`` the base's angular velocity
+    ``Omega_x``, its bias accelerations ``A = Jdot(x) y``, ``alpha = Jwdot(x) y`` and
+    ``Omega_y`` (columns), carried along and turned into each section's bending frame. Section ``i`` adds ``m Phi^T S Phi`` to ``M`` and ``m Phi^T f`` to ``h``, with
     ``Phi`` its body-rate Jacobian and ``S``, ``f`` from :func:`section_geometry`,
     :func:`section_rates`."""
     ndof = q.shape[0]
@@ -503,8 +879,10 @@ def sweep(q: np.ndarray, qd: np.ndarray, pk: np.ndarray, mode: int, M: np.ndarra
         if want_M:
             for c in range(ndof):
                 M[r, c] = 0.0
+    if mode < 2:
+        y = x
     for a in range(3):
-        for b in range(3):
+        for b in range(4):
             F[a, b] = 0.0
     gx, gy, gz = pk[0, P_GX], pk[0, P_GY], pk[0, P_GZ]
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
@@ -523,9 +901,12 @@ def sweep(q: np.ndarray, qd: np.ndarray, pk: np.ndarray, mode: int, M: np.ndarra
             c = 1.0
             sn = 0.0
         th = s * k
-        sd = qd[own]
-        kn = c * qd[own + 1] + sn * qd[own + 2]
-        kb = c * qd[own + 2] - sn * qd[own + 1]
+        sd = x[own]
+        kn = c * x[own + 1] + sn * x[own + 2]
+        kb = c * x[own + 2] - sn * x[own + 1]
+        sdy = y[own]
+        kny = c * y[own + 1] + sn * y[own + 2]
+        kby = c * y[own + 2] - sn * y[own + 1]
         m = pk[i, P_MASS]
         rr = pk[i, P_ROT]
         C1 = stumpff9(th * th)
@@ -537,9 +918,10 @@ def sweep(q: np.ndarray, qd: np.ndarray, pk: np.ndarray, mode: int, M: np.ndarra
         for col in range(own):
             _to_bend(JV, col, c, sn)
             _to_bend(JO, col, c, sn)
-        for col in range(3):
+        for col in range(4):
             _to_bend(F, col, c, sn)
         o0, o1, o2 = F[0, 0], F[1, 0], F[2, 0]
+        oy0, oy1, oy2 = F[0, 3], F[1, 3], F[2, 3]
         A0, A1, A2 = F[0, 1], F[1, 1], F[2, 1]
         al0, al1, al2 = F[0, 2], F[1, 2], F[2, 2]
         # world axes of the bending frame (columns of R Rz(Phi)) and gravity in it
@@ -583,8 +965,13 @@ def sweep(q: np.ndarray, qd: np.ndarray, pk: np.ndarray, mode: int, M: np.ndarra
             M[own + 1, own + 2] += m * c * sn * (SDD11 - SDD22)
             M[own + 2, own + 2] += m * (sn * sn * SDD11 + c * c * SDD22)
         # ------------------------------------------------ velocity products (and gravity)
-        (fV0, fV1, fV2, fO0, fO1, fO2, fD0, fD1, fD2, H10, Wd10, H11, Wd11, H12,
-         Wd12) = section_rates(s, th, rr, sd, kn, kb, o0, o1, o2, al0, al1, al2, C1, C2)
+        if mode < 2:
+            (fV0, fV1, fV2, fO0, fO1, fO2, fD0, fD1, fD2, H10, Wd10, H11, Wd11, H12,
+             Wd12) = section_rates(s, th, rr, sd, kn, kb, o0, o1, o2, al0, al1, al2, C1, C2)
+        else:
+            (fV0, fV1, fV2, fO0, fO1, fO2, fD0, fD1, fD2, H10, Wd10, H11, Wd11, H12,
+             Wd12) = section_rates_bilinear(s, th, rr, sd, kn, kb, o0, o1, o2, sdy, kny, kby,
+                                            oy0, oy1, oy2, al0, al1, al2, C1, C2)
         if mode == 0:  # gravity folded in: a uniform field -g
             a0, a1, a2 = A0 - g0, A1 - g1, A2 - g2
         else:
@@ -606,14 +993,14 @@ def sweep(q: np.ndarray, qd: np.ndarray, pk: np.ndarray, mode: int, M: np.ndarra
         h[own + 2] += m * (sn * fD1 + c * fD2)
         if mode == 0:  # elastic and damping forces
             cb = pk[i, P_KB]
-            h[own] += pk[i, P_KE] * (s - pk[i, P_S0]) + cb * s * k * k + pk[i, P_DS] * qd[own]
-            h[own + 1] += cb * s * s * kx + pk[i, P_DK] * qd[own + 1]
-            h[own + 2] += cb * s * s * ky + pk[i, P_DK] * qd[own + 2]
+            h[own] += pk[i, P_KE] * (s - pk[i, P_S0]) + cb * s * k * k + pk[i, P_DS] * x[own]
+            h[own + 1] += cb * s * s * kx + pk[i, P_DK] * x[own + 1]
+            h[own + 2] += cb * s * s * ky + pk[i, P_DK] * x[own + 2]
         if mode == 1:
-            x0, x1, x2 = -Id2 * g1, Id2 * g0 - Id0 * g2, Id0 * g1
+            e0, e1, e2 = -Id2 * g1, Id2 * g0 - Id0 * g2, Id0 * g1
             for col in range(own):
                 G[col] -= m * (JV[0, col] * g0 + JV[1, col] * g1 + JV[2, col] * g2
-                               + JO[0, col] * x0 + JO[1, col] * x1 + JO[2, col] * x2)
+                               + JO[0, col] * e0 + JO[1, col] * e1 + JO[2, col] * e2)
             y1 = ID01 * g0 + ID21 * g2
             y2 = ID12 * g1
             G[own] -= m * (ID00 * g0 + ID20 * g2)
@@ -636,34 +1023,42 @@ def sweep(q: np.ndarray, qd: np.ndarray, pk: np.ndarray, mode: int, M: np.ndarra
             JO[0, own], JO[1, own], JO[2, own] = 0.0, W110, 0.0
             JO[0, own + 1], JO[1, own + 1], JO[2, own + 1] = -sn * W102, c * W111, -sn * W122
             JO[0, own + 2], JO[1, own + 2], JO[2, own + 2] = c * W102, sn * W111, c * W122
-            dv0, dv1, dv2 = D100 * sd + D101 * kn, D112 * kb, D120 * sd + D121 * kn
-            wv0, wv1, wv2 = W102 * kb, W110 * sd + W111 * kn, W122 * kb
-            # Omega x d1, Omega x (Omega x d1), alpha x d1, Omega x delta1, Omega x W1 qd
-            x0, x1, x2 = o1 * d12, o2 * d10 - o0 * d12, -o1 * d10
-            F[0, 1] = A0 + al1 * d12 + (o1 * x2 - o2 * x1) + 2.0 * (o1 * dv2 - o2 * dv1) + H10
-            F[1, 1] = (A1 + al2 * d10 - al0 * d12 + (o2 * x0 - o0 * x2)
-                       + 2.0 * (o2 * dv0 - o0 * dv2) + H11)
-            F[2, 1] = A2 - al1 * d10 + (o0 * x1 - o1 * x0) + 2.0 * (o0 * dv1 - o1 * dv0) + H12
-            F[0, 2] = al0 + (o1 * wv2 - o2 * wv1) + Wd10
-            F[1, 2] = al1 + (o2 * wv0 - o0 * wv2) + Wd11
-            F[2, 2] = al2 + (o0 * wv1 - o1 * wv0) + Wd12
-            F[0, 0] = o0 + wv0
-            F[1, 0] = o1 + wv1
-            F[2, 0] = o2 + wv2
+            # own tip velocity and angular velocity of x and y (D1 x, W1 x)
+            dx0, dx1, dx2 = D100 * sd + D101 * kn, D112 * kb, D120 * sd + D121 * kn
+            wx0, wx1, wx2 = W102 * kb, W110 * sd + W111 * kn, W122 * kb
+            dy0, dy1, dy2 = D100 * sdy + D101 * kny, D112 * kby, D120 * sdy + D121 * kny
+            wy0, wy1, wy2 = W102 * kby, W110 * sdy + W111 * kny, W122 * kby
+            # A + alpha x d1 + Om_y x (Om_x x d1) + Om_x x D1 y + Om_y x D1 x + H1
+            e0, e1, e2 = o1 * d12, o2 * d10 - o0 * d12, -o1 * d10  # Om_x x d1
+            F[0, 1] = (A0 + al1 * d12 + (oy1 * e2 - oy2 * e1) + (o1 * dy2 - o2 * dy1)
+                       + (oy1 * dx2 - oy2 * dx1) + H10)
+            F[1, 1] = (A1 + al2 * d10 - al0 * d12 + (oy2 * e0 - oy0 * e2) + (o2 * dy0 - o0 * dy2)
+                       + (oy2 * dx0 - oy0 * dx2) + H11)
+            F[2, 1] = (A2 - al1 * d10 + (oy0 * e1 - oy1 * e0) + (o0 * dy1 - o1 * dy0)
+                       + (oy0 * dx1 - oy1 * dx0) + H12)
+            # alpha + Om_x x W1 y + Wdot1(x) y
+            F[0, 2] = al0 + (o1 * wy2 - o2 * wy1) + Wd10
+            F[1, 2] = al1 + (o2 * wy0 - o0 * wy2) + Wd11
+            F[2, 2] = al2 + (o0 * wy1 - o1 * wy0) + Wd12
+            F[0, 0] = o0 + wx0
+            F[1, 0] = o1 + wx1
+            F[2, 0] = o2 + wx2
+            F[0, 3] = oy0 + wy0
+            F[1, 3] = oy1 + wy1
+            F[2, 3] = oy2 + wy2
             for col in range(own + 3):
                 _to_tip(JV, col, c, sn, ct, st)
                 _to_tip(JO, col, c, sn, ct, st)
-            for col in range(3):
+            for col in range(4):
                 _to_tip(F, col, c, sn, ct, st)
             p0 += b00 * d10 + b02 * d12
             p1 += b10 * d10 + b12 * d12
             p2 += b20 * d10 + b22 * d12
             # R <- R Rz(Phi) Ry(th) Rz(-Phi)
-            x00, x10, x20 = ct * b00 - st * b02, ct * b10 - st * b12, ct * b20 - st * b22
-            x02, x12, x22 = st * b00 + ct * b02, st * b10 + ct * b12, st * b20 + ct * b22
-            r00, r10, r20 = c * x00 - sn * b01, c * x10 - sn * b11, c * x20 - sn * b21
-            r01, r11, r21 = sn * x00 + c * b01, sn * x10 + c * b11, sn * x20 + c * b21
-            r02, r12, r22 = x02, x12, x22
+            t00, t10, t20 = ct * b00 - st * b02, ct * b10 - st * b12, ct * b20 - st * b22
+            r02, r12, r22 = st * b00 + ct * b02, st * b10 + ct * b12, st * b20 + ct * b22
+            r00, r10, r20 = c * t00 - sn * b01, c * t10 - sn * b11, c * t20 - sn * b21
+            r01, r11, r21 = sn * t00 + c * b01, sn * t10 + c * b11, sn * t20 + c * b21
     if want_M:
         for r in range(ndof):
             for c_ in range(r):
@@ -677,7 +1072,7 @@ def workspace(n_dof: int):
     """Workspace of one state: ``M (3n, 3n)``, ``h, G, rhs (3n)``, ``JV, JO (3, 3n)``, ``F (3, 3)``
     and the factorization's ``W (3n, 3n)``."""
     return (np.empty((n_dof, n_dof)), np.empty(n_dof), np.empty(n_dof), np.empty((3, n_dof)),
-            np.empty((3, n_dof)), np.empty((3, 3)), np.empty((n_dof, n_dof)), np.empty(n_dof))
+            np.empty((3, n_dof)), np.empty((3, 4)), np.empty((n_dof, n_dof)), np.empty(n_dof))
 
 
 @njit(cache=True, inline="always")
@@ -685,7 +1080,7 @@ def accel(q, qd, tau, pk, ws, qdd) -> bool:
     """``qdd = M^-1 (tau - C qd - G - B - E - D qd)``, thesis (3.3), on the workspace of
     :func:`workspace`; False if ``M`` is not positive definite (a degenerate state)."""
     M, h, G, JV, JO, F, W, rhs = ws
-    sweep(q, qd, pk, 0, M, h, G, JV, JO, F)
+    sweep(q, qd, qd, pk, 0, M, h, G, JV, JO, F)
     for r in range(q.shape[0]):
         rhs[r] = tau[r] - h[r]
     return ldl_solve(M, rhs, W, qdd)
@@ -725,15 +1120,17 @@ def forward_dynamics_parallel(Q, QD, TAU, pk, QDD, n_chunks) -> None:
 
 
 @njit(cache=True)
-def terms_batch(Q, QD, pk, Mo, Ho, Go, Bo, Eo, Vg, Ve) -> None:
-    """Batched ``M``, ``h = C qd + G + B + E + D qd``, ``G``, ``B``, ``E`` and the potentials
-    (gravity, elastic)."""
+def terms_batch(Q, QD, pk, want_c, Mo, Ho, Co, Go, Bo, Eo, Vg, Ve) -> None:
+    """Batched ``M``, ``h = C qd + G + B + E + D qd``, ``G``, ``B``, ``E``, the potentials
+    (gravity, elastic) and, if ``want_c``, the matrix ``C`` (column ``c`` is ``C e_c``, one
+    bilinear sweep each)."""
     ndof = Q.shape[1]
-    M, h, G, JV, JO, F, W, rhs = workspace(ndof)
+    M, h, G, JV, JO, F, W, e = workspace(ndof)
+    e[:] = 0.0
     for b in range(Q.shape[0]):
         q = Q[b]
         qd = QD[b]
-        Vg[b] = sweep(q, qd, pk, 1, Mo[b], h, Go[b], JV, JO, F)
+        Vg[b] = sweep(q, qd, qd, pk, 1, Mo[b], h, Go[b], JV, JO, F)
         v_el = 0.0
         for i in range(ndof // 3):
             s, kx, ky = q[3 * i], q[3 * i + 1], q[3 * i + 2]
@@ -751,3 +1148,10 @@ def terms_batch(Q, QD, pk, Mo, Ho, Go, Bo, Eo, Vg, Ve) -> None:
                 d = pk[i, P_DS] if r == 3 * i else pk[i, P_DK]
                 Ho[b, r] = h[r] + Go[b, r] + Bo[b, r] + Eo[b, r] + d * qd[r]
         Ve[b] = v_el
+        if want_c:
+            for c in range(ndof):
+                e[c] = 1.0
+                sweep(q, qd, e, pk, 2, M, h, G, JV, JO, F)
+                e[c] = 0.0
+                for r in range(ndof):
+                    Co[b, r, c] = h[r]

@@ -28,13 +28,14 @@ def _pack(arm: SpatialPCC) -> np.ndarray:
                            arm.gravity_vector)
 
 
-def _closed_terms(arm: SpatialPCC, Q: np.ndarray, QD: np.ndarray) -> dict[str, np.ndarray]:
+def _closed_terms(arm: SpatialPCC, Q: np.ndarray, QD: np.ndarray,
+                  want_c: bool = True) -> dict[str, np.ndarray]:
     B, n = Q.shape
-    out = {"M": np.empty((B, n, n)), "h": np.empty((B, n)), "G": np.empty((B, n)),
-           "B": np.empty((B, n)), "E": np.empty((B, n)), "V_gravity": np.empty(B),
-           "V_elastic": np.empty(B)}
-    SCF.terms_batch(Q, QD, _pack(arm), out["M"], out["h"], out["G"], out["B"], out["E"],
-                    out["V_gravity"], out["V_elastic"])
+    out = {"M": np.empty((B, n, n)), "h": np.empty((B, n)), "C": np.empty((B, n, n)),
+           "G": np.empty((B, n)), "B": np.empty((B, n)), "E": np.empty((B, n)),
+           "V_gravity": np.empty(B), "V_elastic": np.empty(B)}
+    SCF.terms_batch(Q, QD, _pack(arm), want_c, out["M"], out["h"], out["C"], out["G"],
+                    out["B"], out["E"], out["V_gravity"], out["V_elastic"])
     return out
 
 
@@ -90,14 +91,14 @@ def test_reference_has_converged(arms, params):
 
 
 def test_terms_agree_with_the_quadrature_reference(arms, params):
-    """M, h = C qd + G + B + E + D qd, G, B, E and both potentials to 1e-12 relative on random
+    """M, C, h = C qd + G + B + E + D qd, G, B, E and both potentials to 1e-12 relative on random
     states: strongly bent, k = 0 exactly and |k| in 1e-12 .. 1e-3, any bending direction."""
     ref = arms[0]
     rng = np.random.default_rng(1)
     Q = _states(rng, params, 400)
     QD = rng.normal(size=Q.shape)
-    a, b = _closed_terms(ref, Q, QD), ref._compute(Q, QD, False)
-    for name in ("M", "h"):
+    a, b = _closed_terms(ref, Q, QD), ref._compute(Q, QD, True)
+    for name in ("M", "h", "C"):
         assert _rel(a[name], b[name]) < 1e-12, name
     if np.any(ref.gravity_vector):
         assert _rel(a["G"], b["G"]) < 1e-12
@@ -112,6 +113,7 @@ def test_terms_agree_with_the_quadrature_reference(arms, params):
     ca = a["h"] - sum(a[k] for k in rest) - QD * ref.damping
     cb = b["h"] - sum(b[k] for k in rest) - QD * ref.damping
     assert _rel(ca, cb) < 1e-12
+    assert _rel(np.einsum("bij,bj->bi", a["C"], QD), cb) < 1e-12
 
 
 @pytest.mark.parametrize("k", (0.0,) + TINY)
@@ -125,16 +127,18 @@ def test_straight_and_nearly_straight_sections(arms, params, k):
     a = rng.uniform(-np.pi, np.pi, size=s.shape)
     Q = np.stack([s, k * np.cos(a), k * np.sin(a)], axis=-1).reshape(20, 3 * n)
     QD = rng.normal(size=Q.shape)
-    got, want = _closed_terms(ref, Q, QD), ref._compute(Q, QD, False)
-    assert _rel(got["M"], want["M"]) < 1e-12 and _rel(got["h"], want["h"]) < 1e-12
+    got, want = _closed_terms(ref, Q, QD), ref._compute(Q, QD, True)
+    for name in ("M", "h", "C"):
+        assert _rel(got[name], want[name]) < 1e-12, name
     Q0 = Q.copy()
     Q0[:, 1::3] = Q0[:, 2::3] = 0.0
     straight = _closed_terms(ref, Q0, QD)
     scale = np.abs(straight["M"]).max() + np.abs(straight["h"]).max()
     assert np.abs(got["M"] - straight["M"]).max() <= 10 * (k + 1e-15) * scale
     assert np.abs(got["h"] - straight["h"]).max() <= 100 * (k + 1e-15) * scale
+    assert np.abs(got["C"] - straight["C"]).max() <= 100 * (k + 1e-15) * scale
     if k == 0.0:  # exact at k = 0: no branch or direction left in the result
-        for name in ("M", "h"):
+        for name in ("M", "h", "C"):
             np.testing.assert_array_equal(got[name], straight[name])
 
 
@@ -170,7 +174,7 @@ def test_degenerate_states_give_nan(params):
 
 
 def test_ky_zero_is_the_planar_closed_form(params):
-    """ky = 0 with its rate 0 and gravity in the X-Z plane: M, h, G, the potentials and qdd on
+    """ky = 0 with its rate 0 and gravity in the X-Z plane: M, C, h, G, the potentials and qdd on
     the planar DOFs equal PlanarPCC's closed form; the ky rows and columns decouple."""
     p = params.replace(gravity=[1.5, -9.81], damping_s=[0.5] * 3, damping_k=[0.01] * 3,
                        radius=[0.05, 0.04, 0.03])
@@ -189,6 +193,9 @@ def test_ky_zero_is_the_planar_closed_form(params):
     want = planar._terms(q, qd)
     assert _rel(got["M"][:, PLANE][:, :, PLANE], want.M) < 1e-13
     np.testing.assert_array_equal(got["M"][:, PLANE][:, :, OUT], 0.0)
+    assert _rel(got["C"][:, PLANE][:, :, PLANE], planar.coriolis_matrix(q, qd)) < 1e-13
+    np.testing.assert_array_equal(got["C"][:, PLANE][:, :, OUT], 0.0)
+    np.testing.assert_array_equal(got["C"][:, OUT][:, :, PLANE], 0.0)
     for name in ("h", "G", "B", "E"):
         ref = getattr(want, name)
         np.testing.assert_allclose(got[name][:, PLANE], ref, rtol=1e-13,
