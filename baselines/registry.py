@@ -46,6 +46,9 @@ REGISTRY: dict[str, tuple[str, tuple[str, ...]]] = {
     "mpc": ("octarm_gym.baselines.mpc:NonlinearMPC", ("tracking",)),
     "teleop_feedback_linearization": ("octarm_gym.baselines.teleop:TeleopFeedbackLinearization",
                                       ("teleop",)),
+    # the same law with a joint-limit margin on its commanded acceleration (configs: guard_margin)
+    "teleop_feedback_linearization_margin": (
+        "octarm_gym.baselines.teleop:TeleopFeedbackLinearization", ("teleop",)),
     "resolved_rate_self_motion": ("octarm_gym.baselines.self_motion:ResolvedRateSelfMotion",
                                   ("self_motion",)),
     "resolved_rate_reach": ("octarm_gym.baselines.reach:ResolvedRateReach", ("reach",)),

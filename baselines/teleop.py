@@ -81,7 +81,7 @@ BASELINE_NAME = "teleop_feedback_linearization"
 __all__ = [
     "TeleopGains", "policy_defaults", "MasterController", "master_feedback_linearizing_torque",
     "right_pseudo_inverse", "pseudo_inverse_dot", "manipulability", "SubTask", "subtask",
-    "LimitAvoidance",
+    "LimitAvoidance", "LimitGuard", "guard_acceleration",
     "null_space_terms", "SlaveControl", "slave_control", "null_space_error_rate",
     "TeleopFeedbackLinearization", "NULL_SPACE_SIGNS",
 ]
@@ -211,6 +211,81 @@ class LimitAvoidance:
         return -self.gain * (np.minimum(q - lo, 0.0) + np.maximum(q - hi, 0.0))
 
 
+@dataclass(frozen=True)
+class LimitGuard:
+    """Joint-limit margin on the commanded acceleration ``u2`` of (5.14) (not in the thesis).
+
+    The thesis law bounds neither the range-space motion ``J2^+ v`` of (5.14) nor the
+    null-space configuration: (5.19)-(5.23) regulate the null-space *velocity* toward ``g``,
+    so a force disturbance (a residual agent's exploration, actuator noise) walks the
+    configuration freely along the null space, and on (5.36) the law already settles ~0.03 m
+    above ``s_min`` on ``s1``. The guard puts a critically damped wall of natural frequency
+    ``rate`` at ``margin`` times each variable's range inside its limits::
+
+        -2 w qd_i - w^2 (q_i - lo_i)  <=  u2_i  <=  -2 w qd_i - w^2 (q_i - hi_i)
+
+    (``lo, hi`` the limits moved inward by the margin): far from a limit both bounds are
+    loose; near one the commanded acceleration is at least that of a spring-damper pulling
+    the variable back to the margin. A bound ``u2`` breaks is enforced by saturation in the
+    null space (Flacco, De Luca, Khatib 2012, acceleration level): the most violating
+    variable is fixed at its bound and the task ``J2 u2 = v`` of (5.14) is solved again by the
+    others, ``u_F = J_F^+ (v - J_S u_S) + (I - J_F^+ J_F) phi_N,F``, so the coordination error
+    still obeys (5.17) while at most ``n - 2`` variables sit on their walls; only past that the
+    remaining violations are clipped (the limits win over (5.17)). While a wall is active the
+    null-space error dynamics (5.24) and the sub-task (5.25)-(5.37) give way in that variable.
+    ``margin = 0`` switches it off: the law of (5.13)-(5.37), bit for bit.
+    """
+
+    q_min: np.ndarray
+    q_max: np.ndarray
+    margin: float = 0.0
+    rate: float = 20.0
+
+    def __post_init__(self) -> None:
+        if not (0 <= self.margin < 0.5):
+            raise ValueError(f"guard_margin must lie in [0, 0.5), got {self.margin}")
+        check_positive("guard_rate", self.rate)
+
+    @property
+    def active(self) -> bool:
+        return self.margin > 0
+
+    def bounds(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(low, high)`` bounds on ``u2`` at ``(q, qd)`` (shape ``(n,)`` each)."""
+        band = self.margin * (self.q_max - self.q_min)
+        w = self.rate
+        damp = -2.0 * w * qd
+        return (damp - w**2 * (q - (self.q_min + band)),
+                damp - w**2 * (q - (self.q_max - band)))
+
+
+def guard_acceleration(J: np.ndarray, v: np.ndarray, phi_N: np.ndarray, u: np.ndarray,
+                       low: np.ndarray, high: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """``u`` (= ``J^+ v + phi_N``, (5.14)) within ``[low, high]`` by saturation in the null
+    space (:class:`LimitGuard`); ``scale`` (``(n,)``, the variables' ranges) ranks the
+    violations across units."""
+    m, n = J.shape
+    fixed = np.zeros(n, dtype=bool)
+    u = u.copy()
+    for _ in range(n - m):
+        violation = (np.maximum(low - u, 0.0) + np.maximum(u - high, 0.0)) / scale
+        violation[fixed] = 0.0
+        if not violation.any():
+            return u
+        i = int(np.argmax(violation))
+        fixed[i] = True
+        u[i] = np.clip(u[i], low[i], high[i])
+        free = ~fixed
+        J_F = J[:, free]
+        try:
+            J_F_pinv = right_pseudo_inverse(J_F)[0]
+        except ValueError:  # the free variables lost the task's rank: limits first
+            break
+        u[free] = (J_F_pinv @ (v - J[:, fixed] @ u[fixed])
+                   + (np.eye(int(free.sum())) - J_F_pinv @ J_F) @ phi_N[free])
+    return np.clip(u, low, high)
+
+
 def subtask(q: np.ndarray, qd: np.ndarray, k_y: float | None = None, k_s: float | None = None,
             limits: LimitAvoidance | None = None) -> SubTask:
     """The sub-task terms of (5.25)-(5.29) for the planar slave at ``(q, qd)`` (shape ``(2n,)``);
@@ -300,7 +375,8 @@ def slave_control(model: PlanarPCC, q: np.ndarray, qd: np.ndarray, x_master: np.
                   gains: TeleopGains | None = None, F2: np.ndarray | None = None,
                   null_space_sign: str = "corrected", null_space: bool = True,
                   limits: LimitAvoidance | None = None,
-                  hold_dt: float | None = None) -> SlaveControl:
+                  hold_dt: float | None = None, guard: LimitGuard | None = None
+                  ) -> SlaveControl:
     """Slave feedback-linearizing law (5.13)-(5.14) with the null-space term (5.23).
 
     ``q, qd (2n,)`` slave configuration and rates; ``x_master, xd_master, xdd_master (2,)``
@@ -308,6 +384,8 @@ def slave_control(model: PlanarPCC, q: np.ndarray, qd: np.ndarray, x_master: np.
     ``F2 (2,)``: interaction force at the slave tip (default zero). ``null_space=False``
     drops ``phi_N`` (plain minimum-norm task-space control). ``limits``: optional
     joint-limit term added to ``g`` (:class:`LimitAvoidance`; ``None`` = thesis sub-task).
+    ``guard``: optional joint-limit margin on ``u2`` (:class:`LimitGuard`; ``None`` or margin 0
+    = the thesis law).
     ``hold_dt``: the force is held for this long (a sampled-data loop); ``M2`` and ``N2`` are
     then evaluated at the predicted mid-hold state ``(q + qd dt/2 + u2 dt^2/8, qd + u2 dt/2)``
     so that the held force's mean effect matches ``u2`` to second order in ``dt`` (None = at
@@ -328,6 +406,9 @@ def slave_control(model: PlanarPCC, q: np.ndarray, qd: np.ndarray, x_master: np.
         phi_N = np.zeros_like(q)
         e_dot_N = (np.eye(q.shape[0]) - J_pinv @ J2) @ (sub.g - qd)
     u2 = J_pinv @ v + phi_N  # (5.14)
+    if guard is not None and guard.active:
+        u2 = guard_acceleration(J2, v, phi_N, u2, *guard.bounds(q, qd),
+                                guard.q_max - guard.q_min)
     if hold_dt:
         tau = model.inverse_dynamics(q + 0.5 * hold_dt * qd + hold_dt**2 / 8 * u2,
                                      qd + 0.5 * hold_dt * u2, u2)  # M2 u2 + N2, (5.13)
@@ -360,6 +441,9 @@ class TeleopFeedbackLinearization(BaselinePolicy):
             (the divergent closed loop of the printed (5.24); demonstration only).
         limit_gain, limit_margin: the joint-limit term added to ``g`` (:class:`LimitAvoidance`;
             ``limit_gain=0`` is the thesis-faithful sub-task).
+        guard_margin, guard_rate: the joint-limit margin on the commanded acceleration
+            (:class:`LimitGuard`; ``guard_margin=0``, the default, is the law without it, bit
+            for bit; ``teleop_feedback_linearization_margin`` sets it).
         zoh_midpoint: the env holds the force for a control period: evaluate ``M2``, ``N2``
             at the predicted mid-period state (see :func:`slave_control`). With it the
             measured ``e2`` follows (5.17) to ~1e-4 relative at 1 kHz; without it the
@@ -382,6 +466,7 @@ class TeleopFeedbackLinearization(BaselinePolicy):
                  k_s: float | None = None, k_n: float | None = None,
                  null_space: bool | None = None, null_space_sign: str | None = None,
                  limit_gain: float | None = None, limit_margin: float | None = None,
+                 guard_margin: float | None = None, guard_rate: float | None = None,
                  zoh_midpoint: bool | None = None,
                  F2: np.ndarray | Callable[[np.ndarray], np.ndarray] | None = None,
                  actuator_aware: bool | None = None, lead_bound: float | None = None) -> None:
@@ -389,10 +474,12 @@ class TeleopFeedbackLinearization(BaselinePolicy):
         super().__init__(
             env, actuator_aware=yaml["actuator_aware"] if actuator_aware is None else actuator_aware,
             lead_bound=yaml["lead_bound"] if lead_bound is None else lead_bound)
-        null_space, null_space_sign, limit_gain, limit_margin, zoh_midpoint = (
+        (null_space, null_space_sign, limit_gain, limit_margin, guard_margin, guard_rate,
+         zoh_midpoint) = (
             yaml[name] if value is None else value
             for name, value in (("null_space", null_space), ("null_space_sign", null_space_sign),
                                 ("limit_gain", limit_gain), ("limit_margin", limit_margin),
+                                ("guard_margin", guard_margin), ("guard_rate", guard_rate),
                                 ("zoh_midpoint", zoh_midpoint)))
         self.n_dof = self.model_dof(" (the slave's planar PCC model)")
         self.check_obs_widths({"q": self.n_dof, "qd": self.n_dof, "x_master": 2, "xd_master": 2,
@@ -408,6 +495,7 @@ class TeleopFeedbackLinearization(BaselinePolicy):
         self.null_space_sign = null_space_sign
         p = self.nominal_model.params
         self.limits = LimitAvoidance(p.q_min, p.q_max, float(limit_gain), float(limit_margin))
+        self.guard = LimitGuard(p.q_min, p.q_max, float(guard_margin), float(guard_rate))
         if F2 is not None and not callable(F2):
             F2 = np.asarray(F2, dtype=float)
             if F2.shape != (2,):
@@ -430,7 +518,8 @@ class TeleopFeedbackLinearization(BaselinePolicy):
                                self.gains, F2=F2, null_space_sign=self.null_space_sign,
                                null_space=self.null_space,
                                limits=self.limits if use_limits else None,
-                               hold_dt=self.control_dt if self.zoh_midpoint else None)
+                               hold_dt=self.control_dt if self.zoh_midpoint else None,
+                               guard=self.guard)
             out[b] = sc.tau
             self.last.append(sc)
         return out

@@ -96,6 +96,7 @@ policies:
   computed_torque_pid: {overrides: {}}                      # integral action (rig's static force error)
   mpc: {overrides: {}}                                      # nonlinear MPC, planar tracking only (solves at 100 Hz)
   teleop_feedback_linearization: {overrides: {}}
+  teleop_feedback_linearization_margin: {overrides: {}}       # with a joint-limit margin (guard_margin)
   resolved_rate_self_motion: {overrides: {}}
   resolved_rate_reach: {overrides: {}}
   zero: {overrides: {}}

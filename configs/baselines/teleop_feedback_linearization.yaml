@@ -17,6 +17,12 @@ null_space_sign: corrected   # corrected | printed (the printed (5.24): diverges
 # -limit_gain (q - band edge). limit_gain: 0 = the thesis's sub-task alone.
 limit_gain: 10.0         # 1/s
 limit_margin: 0.15       # fraction of each variable's range
+# Not in the thesis: a joint-limit margin on the commanded acceleration u2 of (5.14): a
+# critically damped wall (natural frequency guard_rate) guard_margin * range inside each limit,
+# enforced by saturation in the null space (baselines/teleop.py LimitGuard). 0 = off, the law
+# above bit for bit; teleop_feedback_linearization_margin.yaml sets it.
+guard_margin: 0.0        # fraction of each variable's range
+guard_rate: 20.0         # 1/s
 # The env holds the force for a control period: evaluate M2, N2 at the predicted mid-hold
 # state, so that e2 follows (5.17) to ~1e-4 (false: the textbook M2(q) u2 + N2(q, qd)).
 zoh_midpoint: true
