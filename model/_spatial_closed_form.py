@@ -77,7 +77,7 @@ def pack_params(mass: np.ndarray, radius: np.ndarray, ke: np.ndarray, kb: np.nda
     return pk
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def stumpff9(x: float) -> tuple[float, float, float, float, float, float, float, float, float]:
     """``c0 .. c8`` at ``x = w^2 >= 0``: below the branch the series of ``c7, c8`` and
     ``c_j = 1/j! - x c_{j+2}`` downward; above, ``cos``, ``sin`` and ``c_{j+2} = (1/j! - c_j)/x``
@@ -832,7 +832,7 @@ def section_rates_bilinear(s, th, rr, sd, kn, kb, o0, o1, o2, sdy, kny, kby, oy0
     return (fV0, fV1, fV2, fO0, fO1, fO2, fD0, fD1, fD2, H10, Wd10, H11, Wd11, H12, Wd12)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _to_bend(J, col, c, sn) -> None:
     """Column ``col`` of ``J (3, .)`` turned by ``Rz(-Phi)`` (``c, sn = cos, sin Phi``)."""
     x = J[0, col]
@@ -841,7 +841,7 @@ def _to_bend(J, col, c, sn) -> None:
     J[1, col] = c * y - sn * x
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _to_tip(J, col, c, sn, ct, st) -> None:
     """Column ``col`` of ``J (3, .)`` from bending-frame to tip-frame components:
     ``Rz(Phi) Ry(-th)`` (``ct, st = cos, sin th``)."""
@@ -852,7 +852,7 @@ def _to_tip(J, col, c, sn, ct, st) -> None:
     J[1, col] = sn * x + c * y
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def sweep(q: np.ndarray, x: np.ndarray, y: np.ndarray, pk: np.ndarray, mode: int,
           M: np.ndarray, h: np.ndarray, G: np.ndarray, JV: np.ndarray, JO: np.ndarray,
           F: np.ndarray) -> float:
@@ -1067,15 +1067,25 @@ def sweep(q: np.ndarray, x: np.ndarray, y: np.ndarray, pk: np.ndarray, mode: int
 
 
 # ---------------------------------------------------------------------------- drivers
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def workspace(n_dof: int):
-    """Workspace of one state: ``M (3n, 3n)``, ``h, G, rhs (3n)``, ``JV, JO (3, 3n)``, ``F (3, 3)``
-    and the factorization's ``W (3n, 3n)``."""
-    return (np.empty((n_dof, n_dof)), np.empty(n_dof), np.empty(n_dof), np.empty((3, n_dof)),
-            np.empty((3, n_dof)), np.empty((3, 4)), np.empty((n_dof, n_dof)), np.empty(n_dof))
+    """Workspace of one state in one allocation: ``M (3n, 3n)``, ``h, G (3n)``, ``JV, JO
+    (3, 3n)``, ``F (3, 4)``, the factorization's ``W (3n, 3n)`` and a vector ``(3n)``."""
+    n = n_dof
+    buf = np.empty(2 * n * n + 9 * n + 12)
+    M = buf[:n * n].reshape((n, n))
+    W = buf[n * n:2 * n * n].reshape((n, n))
+    o = 2 * n * n
+    h = buf[o:o + n]
+    G = buf[o + n:o + 2 * n]
+    v = buf[o + 2 * n:o + 3 * n]
+    JV = buf[o + 3 * n:o + 6 * n].reshape((3, n))
+    JO = buf[o + 6 * n:o + 9 * n].reshape((3, n))
+    F = buf[o + 9 * n:o + 9 * n + 12].reshape((3, 4))
+    return M, h, G, JV, JO, F, W, v
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def accel(q, qd, tau, pk, ws, qdd) -> bool:
     """``qdd = M^-1 (tau - C qd - G - B - E - D qd)``, thesis (3.3), on the workspace of
     :func:`workspace`; False if ``M`` is not positive definite (a degenerate state)."""
@@ -1086,7 +1096,7 @@ def accel(q, qd, tau, pk, ws, qdd) -> bool:
     return ldl_solve(M, rhs, W, qdd)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def forward_dynamics_one(q: np.ndarray, qd: np.ndarray, tau: np.ndarray,
                          pk: np.ndarray) -> np.ndarray:
     """Accelerations of one state ``(3n,)``; NaN if ``M`` is not positive definite."""
@@ -1097,7 +1107,7 @@ def forward_dynamics_one(q: np.ndarray, qd: np.ndarray, tau: np.ndarray,
     return qdd
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _fd_rows(Q, QD, TAU, pk, QDD, lo, hi) -> None:
     ws = workspace(Q.shape[1])
     for b in range(lo, hi):
@@ -1105,13 +1115,13 @@ def _fd_rows(Q, QD, TAU, pk, QDD, lo, hi) -> None:
             QDD[b, :] = np.nan
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def forward_dynamics_batch(Q, QD, TAU, pk, QDD) -> None:
     """Batched forward dynamics ``(B, 3n)``; rows whose ``M`` is not PD get NaN."""
     _fd_rows(Q, QD, TAU, pk, QDD, 0, Q.shape[0])
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def forward_dynamics_parallel(Q, QD, TAU, pk, QDD, n_chunks) -> None:
     """:func:`forward_dynamics_batch` over ``n_chunks`` contiguous row blocks in parallel."""
     B = Q.shape[0]
@@ -1119,7 +1129,7 @@ def forward_dynamics_parallel(Q, QD, TAU, pk, QDD, n_chunks) -> None:
         _fd_rows(Q, QD, TAU, pk, QDD, c * B // n_chunks, (c + 1) * B // n_chunks)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def terms_batch(Q, QD, pk, want_c, Mo, Ho, Co, Go, Bo, Eo, Vg, Ve) -> None:
     """Batched ``M``, ``h = C qd + G + B + E + D qd``, ``G``, ``B``, ``E``, the potentials
     (gravity, elastic) and, if ``want_c``, the matrix ``C`` (column ``c`` is ``C e_c``, one
@@ -1155,3 +1165,74 @@ def terms_batch(Q, QD, pk, want_c, Mo, Ho, Co, Go, Bo, Eo, Vg, Ve) -> None:
                 e[c] = 0.0
                 for r in range(ndof):
                     Co[b, r, c] = h[r]
+
+
+@njit(cache=True, error_model="numpy")
+def _integrate_rows(Q, QD, TAU, pk, dt, n_steps, method, status, lo, hi) -> None:
+    """Rows ``lo..hi`` of :func:`integrate_batch`: RK4's four stages through one loop (one
+    compiled copy of :func:`accel`) with the weights ``1, 2, 2, 1``, or semi-implicit Euler."""
+    ndof = Q.shape[1]
+    ws = workspace(ndof)
+    X = np.empty((5, ndof))
+    a, qt, vt, sq, sv = X[0], X[1], X[2], X[3], X[4]
+    n_stages = 4 if method == 0 else 1
+    for b in range(lo, hi):
+        q = Q[b]
+        v = QD[b]
+        tau = TAU[b]
+        for step in range(n_steps):
+            if status[b] != STATUS_OK:
+                break
+            ok = True
+            for r in range(ndof):
+                qt[r] = q[r]
+                vt[r] = v[r]
+                sq[r] = 0.0
+                sv[r] = 0.0
+            for stage in range(n_stages):
+                ok &= accel(qt, vt, tau, pk, ws, a)
+                if method != 0:  # semi-implicit Euler: velocity first, then the position
+                    for r in range(ndof):
+                        vt[r] = v[r] + dt * a[r]
+                        qt[r] = q[r] + dt * vt[r]
+                    break
+                w = 1.0 if stage == 0 or stage == 3 else 2.0
+                c = dt if stage == 2 else 0.5 * dt
+                for r in range(ndof):
+                    sq[r] += w * vt[r]
+                    sv[r] += w * a[r]
+                    qt[r] = q[r] + c * vt[r]
+                    vt[r] = v[r] + c * a[r]
+            if not ok:
+                status[b] = STATUS_DEGENERATE
+                break
+            if method == 0:
+                for r in range(ndof):
+                    qt[r] = q[r] + dt / 6.0 * sq[r]
+                    vt[r] = v[r] + dt / 6.0 * sv[r]
+            for r in range(ndof):
+                if not (math.isfinite(qt[r]) and math.isfinite(vt[r])):
+                    status[b] = STATUS_NONFINITE
+            if status[b] != STATUS_OK:
+                break
+            for r in range(ndof):
+                q[r] = qt[r]
+                v[r] = vt[r]
+
+
+@njit(cache=True, error_model="numpy")
+def integrate_batch(Q, QD, TAU, dt, n_steps, method, pk, status) -> None:
+    """Advance ``(Q, QD)`` in place by ``n_steps`` steps of ``dt`` under constant ``TAU``
+    (``method`` 0 = RK4, 1 = semi-implicit Euler). A row that turns non-finite or reaches a
+    non-PD mass matrix keeps its last finite state and is flagged in ``status``; rows with a
+    nonzero ``status`` on entry are not advanced."""
+    _integrate_rows(Q, QD, TAU, pk, dt, n_steps, method, status, 0, Q.shape[0])
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def integrate_parallel(Q, QD, TAU, dt, n_steps, method, pk, status, n_chunks) -> None:
+    """:func:`integrate_batch` over ``n_chunks`` contiguous row blocks in parallel."""
+    B = Q.shape[0]
+    for c in prange(n_chunks):
+        _integrate_rows(Q, QD, TAU, pk, dt, n_steps, method, status, c * B // n_chunks,
+                        (c + 1) * B // n_chunks)
