@@ -21,11 +21,14 @@ convert exactly to and from the thesis's ``q = [s1, k1, phi1, ...]`` (thesis (3.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
+from octarm_gym.model import _spatial_closed_form as CF
 from octarm_gym.model import _spatial_kernels as S
 from octarm_gym.model.batching import broadcast_batch
-from octarm_gym.model.dynamics import _is_state, gauss_legendre_unit
+from octarm_gym.model.dynamics import (_PARALLEL_MIN_FD_ROWS, _PARALLEL_MIN_STEP_WORK, _is_state,
+                                       gauss_legendre_unit)
 from octarm_gym.model.lagrangian import LagrangianModel
 from octarm_gym.model.params import PlanarParams, default_params
 from octarm_gym.model.spatial_kinematics import from_curvature_vector, to_curvature_vector
@@ -78,11 +81,13 @@ class SpatialPCC(LagrangianModel):
         gravity: the gravity vector ``(gX, gY, gZ)`` [m/s^2] in the base frame (base tangent
             +Z). Default: the planar ``params.gravity = (gX, gZ)`` embedded as ``(gX, 0, gZ)``,
             so a planar parameter set gives the same arm in the X-Z plane.
-        n_nodes: Gauss-Legendre nodes per section for the mass integrals.
+        n_nodes: None (default) for the closed-form section integrals
+            (``model/_spatial_closed_form.py``; agree with a 30-node quadrature to 1e-12), or
+            the Gauss-Legendre nodes per section of the reference kernel.
     """
 
     def __init__(self, params: PlanarParams | None = None, gravity: np.ndarray | None = None,
-                 n_nodes: int = 8) -> None:
+                 n_nodes: int | None = None) -> None:
         self.params = params if params is not None else default_params()
         p = self.params
         if gravity is None:
@@ -93,14 +98,17 @@ class SpatialPCC(LagrangianModel):
                 raise ValueError(f"gravity must be a finite 3-vector (gX, gY, gZ), got {gravity!r}")
         self.gravity_vector = g.copy()
         self.gravity_vector.setflags(write=False)
-        self.n_nodes = int(n_nodes)
-        self._nodes, self._weights = gauss_legendre_unit(self.n_nodes)
+        self.n_nodes = None if n_nodes is None else int(n_nodes)
+        self._pk = CF.pack_params(p.mass, p.radius, p.ke, p.kb, p.s0, p.damping_s, p.damping_k, g)
+        if self.n_nodes is not None:
+            self._nodes, self._weights = gauss_legendre_unit(self.n_nodes)
         n = p.n_sections
         self._damping = np.ascontiguousarray(_interleave(p.damping_s, p.damping_k, p.damping_k))
         self._args = (np.ascontiguousarray(p.mass), np.ascontiguousarray(p.radius ** 2 / 4.0),
                       np.ascontiguousarray(g), np.ascontiguousarray(p.ke),
                       np.ascontiguousarray(p.kb), np.ascontiguousarray(p.s0))
-        self._kernel_args = self._args + (self._damping, self._nodes, self._weights)
+        self._kernel_args = (self._pk if self.n_nodes is None
+                             else self._args + (self._damping, self._nodes, self._weights))
         self._n = n
 
     @property
@@ -140,10 +148,14 @@ class SpatialPCC(LagrangianModel):
                "B": np.empty((B, n)), "E": np.empty((B, n)), "V_gravity": np.empty(B),
                "V_elastic": np.empty(B)}
         mass, inertia, g, ke, kb, s0 = self._args
-        S.terms_batch(Q, QD, mass, inertia, g, ke, kb, s0, self._nodes, self._weights,
-                      bool(want_c), out["M"], out["h"], out["C"], out["G"], out["B"], out["E"],
-                      out["V_gravity"], out["V_elastic"])
-        out["h"] += out["B"] + out["E"] + QD * self._damping
+        if self.n_nodes is None:
+            CF.terms_batch(Q, QD, self._pk, bool(want_c), out["M"], out["h"], out["C"], out["G"],
+                           out["B"], out["E"], out["V_gravity"], out["V_elastic"])
+        else:
+            S.terms_batch(Q, QD, mass, inertia, g, ke, kb, s0, self._nodes, self._weights,
+                          bool(want_c), out["M"], out["h"], out["C"], out["G"], out["B"],
+                          out["E"], out["V_gravity"], out["V_elastic"])
+            out["h"] += out["B"] + out["E"] + QD * self._damping
         if not want_c:
             del out["C"]
         return out
@@ -152,18 +164,33 @@ class SpatialPCC(LagrangianModel):
         """Accelerations ``xdd = M^-1 (tau - C xd - G - B - E - D xd)``, ``(..., 3n)``; NaN rows
         where ``M`` is not positive definite (e.g. ``s <= 0``)."""
         if _is_state(q, self.n_dof) and _is_state(qd, self.n_dof) and _is_state(tau, self.n_dof):
+            if self.n_nodes is None:  # one state: one compiled call
+                return CF.forward_dynamics_one(q, qd, tau, self._pk)
             return self._forward(q[None], qd[None], tau[None])[0]  # one state: no broadcasting
         return super().forward_dynamics(q, qd, tau)
 
     def _forward(self, Q: np.ndarray, QD: np.ndarray, TAU: np.ndarray) -> np.ndarray:
         QDD = np.empty_like(Q)
+        if self.n_nodes is None:
+            if Q.shape[0] >= _PARALLEL_MIN_FD_ROWS and numba.get_num_threads() > 1:
+                CF.forward_dynamics_parallel(Q, QD, TAU, self._pk, QDD, numba.get_num_threads())
+            else:
+                CF.forward_dynamics_batch(Q, QD, TAU, self._pk, QDD)
+            return QDD
         mass, inertia, g, ke, kb, s0 = self._args
         S.forward_dynamics_batch(Q, QD, TAU, mass, inertia, g, ke, kb, s0, self._damping,
                                  self._nodes, self._weights, QDD)
         return QDD
 
     def _integrate(self, Q, QD, TAU, dt, n_steps, method, status) -> None:
-        S.integrate_batch(Q, QD, TAU, dt, n_steps, method, self._kernel_args, status)
+        if self.n_nodes is not None:
+            S.integrate_batch(Q, QD, TAU, dt, n_steps, method, self._kernel_args, status)
+        elif (Q.shape[0] > 1 and Q.shape[0] * n_steps >= _PARALLEL_MIN_STEP_WORK
+              and numba.get_num_threads() > 1):
+            CF.integrate_parallel(Q, QD, TAU, dt, n_steps, method, self._pk, status,
+                                  min(Q.shape[0], numba.get_num_threads()))
+        else:
+            CF.integrate_batch(Q, QD, TAU, dt, n_steps, method, self._pk, status)
 
     # ------------------------------------------------------------------ kinematics
     def points(self, x: np.ndarray, sections: np.ndarray, us: np.ndarray,

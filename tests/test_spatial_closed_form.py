@@ -207,3 +207,26 @@ def test_ky_zero_is_the_planar_closed_form(params):
     SCF.forward_dynamics_batch(x, xd, xt, _pack(spatial), qdd)
     assert _rel(qdd[:, PLANE], planar.forward_dynamics(q, qd, tau)) < 1e-11
     np.testing.assert_array_equal(qdd[:, OUT], 0.0)
+
+
+def test_spatial_pcc_uses_the_closed_form_by_default(params):
+    """SpatialPCC() runs this kernel (n_nodes=None), SpatialPCC(n_nodes=N) the quadrature; the
+    public methods and the integrator agree with the 30-node reference."""
+    p = params.replace(radius=[0.05, 0.04, 0.03])
+    arm, ref = SpatialPCC(p, gravity=[0.8, -2.0, -9.81]), SpatialPCC(p, gravity=[0.8, -2.0, -9.81],
+                                                                      n_nodes=30)
+    assert arm.n_nodes is None and ref.n_nodes == 30
+    rng = np.random.default_rng(5)
+    Q = _states(rng, params, 6)
+    QD, TAU = rng.normal(size=Q.shape), rng.normal(size=Q.shape)
+    np.testing.assert_array_equal(arm.mass_matrix(Q), _closed_terms(arm, Q, QD)["M"])
+    assert _rel(arm.coriolis_matrix(Q, QD), ref.coriolis_matrix(Q, QD)) < 1e-12
+    np.testing.assert_array_equal(arm.forward_dynamics(Q[0], QD[0], TAU[0]),
+                                  SCF.forward_dynamics_one(Q[0], QD[0], TAU[0], _pack(arm)))
+    for method in ("rk4", "semi_implicit_euler"):
+        a = arm.step(Q, QD, TAU, dt=1e-3, n_steps=50, method=method)
+        b = ref.step(Q, QD, TAU, dt=1e-3, n_steps=50, method=method)
+        np.testing.assert_array_equal(a[2], b[2])
+        assert np.abs(a[0] - Q).max() > 1e-3  # it moved
+        np.testing.assert_allclose(a[0], b[0], rtol=0, atol=1e-10)
+        np.testing.assert_allclose(a[1], b[1], rtol=0, atol=1e-8)
