@@ -27,8 +27,12 @@ import numpy as np
 from octarm_gym.model import _spatial_closed_form as CF
 from octarm_gym.model import _spatial_kernels as S
 from octarm_gym.model.batching import broadcast_batch
-from octarm_gym.model.dynamics import (_PARALLEL_MIN_FD_ROWS, _PARALLEL_MIN_STEP_WORK, _is_state,
-                                       gauss_legendre_unit)
+from octarm_gym.model.dynamics import (
+    _PARALLEL_MIN_FD_ROWS,
+    _PARALLEL_MIN_STEP_WORK,
+    _is_state,
+    gauss_legendre_unit,
+)
 from octarm_gym.model.lagrangian import LagrangianModel
 from octarm_gym.model.params import PlanarParams, default_params
 from octarm_gym.model.spatial_kinematics import from_curvature_vector, to_curvature_vector
