@@ -234,6 +234,11 @@ class LimitGuard:
     remaining violations are clipped (the limits win over (5.17)). While a wall is active the
     null-space error dynamics (5.24) and the sub-task (5.25)-(5.37) give way in that variable.
     ``margin = 0`` switches it off: the law of (5.13)-(5.37), bit for bit.
+
+    It bounds the walk a zero-mean force disturbance causes; it does not give the null space
+    a stiffness: (5.13) cancels the elastic forces ``N2`` and (5.23) feeds back only the
+    null-space velocity, so a constant force bias still drives a steady null-space velocity
+    (``edot_N = M2^-1 b / k_n``) into a configuration the force box cannot hold.
     """
 
     q_min: np.ndarray

@@ -3,7 +3,7 @@
 # at the leaderboard's 1 kHz.
 OctArm/Teleop-v0:
   n_envs: 16
-  n_timesteps: !!float 6e5
+  n_timesteps: !!float 4e5
   policy: MlpPolicy
   normalize: true
   n_steps: 256
@@ -11,19 +11,20 @@ OctArm/Teleop-v0:
   n_epochs: 5
   gamma: 0.995
   gae_lambda: 0.95
-  learning_rate: !!float 1e-4
+  learning_rate: !!float 3e-5     # small steps: a mean residual force of 0.25 % of tau_max ends
+                                  # episodes of the base within ~1 s (no null-space stiffness)
   clip_range: 0.2
   ent_coef: 0.0
-  # exploration noise e^-2.5 * 5 % = 0.41 % of tau_max: the law without the margin rides on
+  # exploration noise e^-1 * 1 % = 0.37 % of tau_max: the law without the margin rides on
   # the s1 length limit, and white action noise of 0.5 % of tau_max ended 6/10 of its
   # validation episodes within 0.4-4.2 s; with the margin none ended (README "Learned agents")
-  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-2.5)"
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-1.0)"
   env_kwargs:
     control_hz: 1000
   env_wrapper:
     - octarm_gym.agents.residual_env.ResidualAction:
         residual_to: teleop_feedback_linearization_margin
-        residual_scale: 0.05            # 5 % of tau_max
+        residual_scale: 0.01            # 1 % of tau_max: the base has no null-space stiffness
 octarm:
   algo: ppo
   eval_task: teleop
