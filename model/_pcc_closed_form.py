@@ -30,7 +30,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from octarm_gym.model._pcc_kernels import STATUS_DEGENERATE, STATUS_NONFINITE, STATUS_OK
+from octarm_gym.model._pcc_kernels import section_loads
+from octarm_gym.model.integrator import make_integrator
 
 # packed per-section parameters, one row per section (see :func:`pack_params`)
 P_MASS, P_ROT, P_KE, P_KB, P_S0, P_DS, P_DK, P_GX, P_GZ = range(9)
@@ -419,12 +420,20 @@ def alloc(n_dof: int, n_extra: int = 0):
     return M, h, G, J, W, X
 
 
-@njit(cache=True)
-def accel(q, qd, tau, pk, M, h, J, W, qdd) -> bool:
-    """``qdd = M^-1 (tau - C qd - G - B - E - D qd)``, thesis (3.3), on the workspace of
-    :func:`alloc`. Returns False if ``M`` is not positive definite (a degenerate state, e.g.
-    ``s <= 0``). The batch loops repeat these three lines instead of calling this function
-    (a compiled call with ten array arguments costs about as much as the solve)."""
+@njit(cache=True, inline="always")
+def workspace(n_dof: int):
+    """The workspace ``(M, h, J, W)`` of :func:`accel` (from :func:`alloc`)."""
+    M, h, G, J, W, _ = alloc(n_dof)
+    return M, h, J, W
+
+
+@njit(cache=True, inline="always")
+def accel(q, qd, tau, pk, ws, qdd) -> bool:
+    """``qdd = M^-1 (tau - C qd - G - B - E - D qd)``, thesis (3.3), on the workspace ``ws``
+    of :func:`workspace`. Returns False if ``M`` is not positive definite (a degenerate state,
+    e.g. ``s <= 0``). Inlined where it is called (a compiled call with ten array arguments
+    costs about as much as the solve)."""
+    M, h, J, W = ws
     sweep(q, qd, qd, pk, 0, M, h, h, J)
     for r in range(q.shape[0]):
         h[r] = tau[r] - h[r]
@@ -435,9 +444,9 @@ def accel(q, qd, tau, pk, M, h, J, W, qdd) -> bool:
 def forward_dynamics_one(q: np.ndarray, qd: np.ndarray, tau: np.ndarray,
                          pk: np.ndarray) -> np.ndarray:
     """Accelerations of one state ``(2n,)``; NaN if ``M`` is not positive definite."""
-    M, h, G, J, W, _ = alloc(q.shape[0])
+    ws = workspace(q.shape[0])
     qdd = np.empty(q.shape[0])
-    if not accel(q, qd, tau, pk, M, h, J, W, qdd):
+    if not accel(q, qd, tau, pk, ws, qdd):
         qdd[:] = np.nan
     return qdd
 
@@ -467,14 +476,9 @@ def inverse_dynamics_one(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
 # ---------------------------------------------------------------------------- batches
 @njit(cache=True)
 def _fd_rows(Q, QD, TAU, pk, QDD, lo, hi) -> None:
-    ndof = Q.shape[1]
-    M, h, G, J, W, _ = alloc(ndof)
+    ws = workspace(Q.shape[1])
     for b in range(lo, hi):
-        qd = QD[b]
-        sweep(Q[b], qd, qd, pk, 0, M, h, h, J)  # = accel(...), inlined by hand
-        for r in range(ndof):
-            h[r] = TAU[b, r] - h[r]
-        if not (_ldl6(M, h, QDD[b]) if ndof == 6 else ldl_solve(M, h, W, QDD[b])):
+        if not accel(Q[b], QD[b], TAU[b], pk, ws, QDD[b]):
             QDD[b, :] = np.nan
 
 
@@ -500,113 +504,8 @@ def inverse_dynamics_batch(Q, QD, QDD, pk, TAU) -> None:
         _inverse(Q[b], QD[b], QDD[b], pk, M, h, J, TAU[b])
 
 
-@njit(cache=True, inline="always")
-def _loaded_forces(q, tau, loads, out) -> None:
-    """``out = tau`` plus the generalized forces of per-section loads ``(n, 2)``: an axial
-    force ``f`` and a bending moment ``M`` on the bend angle ``th = k s`` do the virtual work
-    ``f ds + M dth``, so ``tau_s += f + k M``, ``tau_k += s M`` (the compiled twin of
-    :func:`octarm_gym.model.dynamics.section_load_forces`)."""
-    for i in range(loads.shape[0]):
-        f = loads[i, 0]
-        m = loads[i, 1]
-        out[2 * i] = tau[2 * i] + (f + q[2 * i + 1] * m)
-        out[2 * i + 1] = tau[2 * i + 1] + q[2 * i] * m
-
-
-@njit(cache=True)
-def _integrate_rows(Q, QD, TAU, L, pk, dt, n_steps, method, status, APP, lo, hi) -> None:
-    """Rows ``lo..hi`` of :func:`integrate_batch`. RK4 runs its four stages through one
-    loop (one compiled copy of :func:`accel`), with the classical weights ``1, 2, 2, 1``."""
-    ndof = Q.shape[1]
-    M, h, G, J, W, X = alloc(ndof, 6)
-    a, qt, vt, sq, sv, tl = X[0], X[1], X[2], X[3], X[4], X[5]
-    n_stages = 4 if method == 0 else 1
-    loaded = L.shape[0] > 0
-    for b in range(lo, hi):
-        q = Q[b]
-        v = QD[b]
-        tau = TAU[b]
-        for r in range(ndof):
-            if not (math.isfinite(q[r]) and math.isfinite(v[r]) and math.isfinite(tau[r])):
-                status[b] = STATUS_NONFINITE
-        if loaded:
-            for r in range(ndof):
-                APP[b, r] = 0.0
-        for step in range(n_steps):
-            if loaded:  # the loads of this step at its initial configuration, held
-                _loaded_forces(q, TAU[b], L[b, step], tl)
-                for r in range(ndof):
-                    APP[b, r] += tl[r]
-                tau = tl
-            if status[b] != STATUS_OK:  # frozen (the loads still count as applied)
-                continue
-            ok = True
-            for r in range(ndof):
-                qt[r] = q[r]
-                vt[r] = v[r]
-                sq[r] = 0.0
-                sv[r] = 0.0
-            for stage in range(n_stages):
-                sweep(qt, vt, vt, pk, 0, M, h, h, J)  # a = accel(qt, vt, ...), by hand
-                for r in range(ndof):
-                    h[r] = tau[r] - h[r]
-                ok &= _ldl6(M, h, a) if ndof == 6 else ldl_solve(M, h, W, a)
-                if method != 0:  # semi-implicit Euler: velocity first, then the position
-                    for r in range(ndof):
-                        vt[r] = v[r] + dt * a[r]
-                        qt[r] = q[r] + dt * vt[r]
-                    break
-                w = 1.0 if stage == 0 or stage == 3 else 2.0
-                c = dt if stage == 2 else 0.5 * dt
-                for r in range(ndof):
-                    sq[r] += w * vt[r]
-                    sv[r] += w * a[r]
-                    qt[r] = q[r] + c * vt[r]
-                    vt[r] = v[r] + c * a[r]
-            if not ok:
-                status[b] = STATUS_DEGENERATE
-                continue
-            if method == 0:
-                for r in range(ndof):
-                    qt[r] = q[r] + dt / 6.0 * sq[r]
-                    vt[r] = v[r] + dt / 6.0 * sv[r]
-            finite = True
-            for r in range(ndof):
-                if not (math.isfinite(qt[r]) and math.isfinite(vt[r])):
-                    finite = False
-            if not finite:
-                status[b] = STATUS_NONFINITE
-                continue
-            for r in range(ndof):
-                q[r] = qt[r]
-                v[r] = vt[r]
-        if loaded and n_steps > 0:
-            for r in range(ndof):
-                APP[b, r] /= n_steps
-
-
-@njit(cache=True)
-def integrate_batch(Q, QD, TAU, L, pk, dt, n_steps, method, status, APP) -> None:
-    """Advance ``(Q, QD)`` in place by ``n_steps`` fixed steps of ``dt``.
-
-    The generalized forces are ``TAU`` (constant), plus, if ``L (B, n_steps, n, 2)`` is not
-    empty, the per-step section loads of :func:`_loaded_forces` evaluated at each step's
-    initial configuration and held over the step; ``APP (B, 2n)`` then receives the mean
-    applied force. ``method`` 0 = classical RK4, 1 = semi-implicit Euler. A row that produces
-    a non-finite state or a non-PD mass matrix is frozen at its last finite state and flagged
-    in ``status`` (1 non-finite, 2 degenerate); rows with a nonzero ``status`` on entry or a
-    non-finite ``Q``, ``QD`` or ``TAU`` are not advanced."""
-    _integrate_rows(Q, QD, TAU, L, pk, dt, n_steps, method, status, APP, 0, Q.shape[0])
-
-
-@njit(cache=True, parallel=True)
-def integrate_parallel(Q, QD, TAU, L, pk, dt, n_steps, method, status, APP,
-                       n_chunks) -> None:
-    """:func:`integrate_batch` over ``n_chunks`` contiguous row blocks in parallel."""
-    B = Q.shape[0]
-    for c in prange(n_chunks):
-        _integrate_rows(Q, QD, TAU, L, pk, dt, n_steps, method, status, APP,
-                        c * B // n_chunks, (c + 1) * B // n_chunks)
+# the closed-form kernel's integrator (RK4 / semi-implicit Euler, octarm_gym.model.integrator)
+integrate_rows, integrate_parallel = make_integrator(accel, workspace, section_loads)
 
 
 @njit(cache=True)

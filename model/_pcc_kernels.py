@@ -21,6 +21,9 @@ import math
 import numpy as np
 from numba import njit
 
+from octarm_gym.model.integrator import (  # noqa: F401 - the status codes, re-exported
+    STATUS_DEGENERATE, STATUS_NONFINITE, STATUS_OK, make_integrator)
+
 _SERIES_BRANCH = 0.5
 _NT = 9  # series terms: truncation error < 1e-18 at |a| < 0.5
 
@@ -443,89 +446,33 @@ def terms_batch(Q, QD, mass, inertia, gravity, ke, kb, s0, nodes, weights,
         Ve[b] = elastic_terms(Q[b], ke, kb, s0, Bo[b], Eo[b])
 
 
-STATUS_OK = 0
-STATUS_NONFINITE = 1
-STATUS_DEGENERATE = 2
-
-
 @njit(cache=True)
-def integrate_batch(Q, QD, TAU, dt, n_steps, method, mass, inertia, gravity, ke, kb, s0,
-                    damping, nodes, weights, status) -> None:
-    """Advance ``(Q, QD)`` in place by ``n_steps`` fixed steps of ``dt`` under constant ``TAU``.
+def workspace(ndof: int):
+    """The workspace of :func:`accel_state` for ``ndof = 2n``."""
+    return _alloc(ndof // 2)
 
-    ``method`` 0 = classical RK4, 1 = semi-implicit Euler (velocity first, then position with
-    the new velocity; symplectic for a constant mass matrix, first order here). A row that produces a
-    non-finite state or a non-PD mass matrix (e.g. ``s <= 0``) is frozen at its last finite
-    state and flagged in ``status`` (1 non-finite, 2 degenerate).
-    """
-    B, ndof = Q.shape
-    ws = _alloc(ndof // 2)
-    k1q = np.empty(ndof)
-    k1v = np.empty(ndof)
-    k2v = np.empty(ndof)
-    k3v = np.empty(ndof)
-    k4v = np.empty(ndof)
-    qt = np.empty(ndof)
-    vt = np.empty(ndof)
-    for b in range(B):
-        if status[b] != STATUS_OK:
-            continue
-        q = Q[b]
-        v = QD[b]
-        tau = TAU[b]
-        for _ in range(n_steps):
-            ok = True
-            if method == 0:
-                ok &= _accel(q, v, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes,
-                             weights, ws, k1v)
-                for r in range(ndof):
-                    k1q[r] = v[r]
-                    qt[r] = q[r] + 0.5 * dt * v[r]
-                    vt[r] = v[r] + 0.5 * dt * k1v[r]
-                ok &= _accel(qt, vt, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes,
-                             weights, ws, k2v)
-                # k2q = vt; stage 3
-                for r in range(ndof):
-                    k1q[r] += 2.0 * vt[r]
-                    qt[r] = q[r] + 0.5 * dt * vt[r]
-                    vt[r] = v[r] + 0.5 * dt * k2v[r]
-                ok &= _accel(qt, vt, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes,
-                             weights, ws, k3v)
-                for r in range(ndof):
-                    k1q[r] += 2.0 * vt[r]
-                    qt[r] = q[r] + dt * vt[r]
-                    vt[r] = v[r] + dt * k3v[r]
-                ok &= _accel(qt, vt, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes,
-                             weights, ws, k4v)
-                if not ok:
-                    status[b] = STATUS_DEGENERATE
-                    break
-                finite = True
-                for r in range(ndof):
-                    k1q[r] += vt[r]
-                    nq = q[r] + dt / 6.0 * k1q[r]
-                    nv = v[r] + dt / 6.0 * (k1v[r] + 2.0 * k2v[r] + 2.0 * k3v[r] + k4v[r])
-                    if not (math.isfinite(nq) and math.isfinite(nv)):
-                        finite = False
-                    qt[r] = nq
-                    vt[r] = nv
-            else:
-                ok = _accel(q, v, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes,
-                            weights, ws, k1v)
-                if not ok:
-                    status[b] = STATUS_DEGENERATE
-                    break
-                finite = True
-                for r in range(ndof):
-                    nv = v[r] + dt * k1v[r]
-                    nq = q[r] + dt * nv
-                    if not (math.isfinite(nq) and math.isfinite(nv)):
-                        finite = False
-                    qt[r] = nq
-                    vt[r] = nv
-            if not finite:
-                status[b] = STATUS_NONFINITE
-                break
-            for r in range(ndof):
-                q[r] = qt[r]
-                v[r] = vt[r]
+
+@njit(cache=True, inline="always")
+def accel_state(q, qd, tau, args, ws, qdd) -> bool:
+    """:func:`_accel` with the model arguments ``args = (mass, inertia, gravity, ke, kb, s0,
+    damping, nodes, weights)``: the acceleration function of the integrator."""
+    mass, inertia, gravity, ke, kb, s0, damping, nodes, weights = args
+    return _accel(q, qd, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes, weights, ws,
+                  qdd)
+
+
+@njit(cache=True, inline="always")
+def section_loads(q, tau, loads, out) -> None:
+    """``out = tau`` plus the generalized forces of per-section loads ``(n, 2)``: an axial
+    force ``f`` and a bending moment ``M`` on the bend angle ``th = k s`` do the virtual work
+    ``f ds + M dth``, so ``tau_s += f + k M``, ``tau_k += s M`` (the compiled twin of
+    :func:`octarm_gym.model.dynamics.section_load_forces`)."""
+    for i in range(loads.shape[0]):
+        f = loads[i, 0]
+        m = loads[i, 1]
+        out[2 * i] = tau[2 * i] + (f + q[2 * i + 1] * m)
+        out[2 * i + 1] = tau[2 * i + 1] + q[2 * i] * m
+
+
+# the reference kernel's integrator (RK4 / semi-implicit Euler, octarm_gym.model.integrator)
+integrate_rows, integrate_parallel = make_integrator(accel_state, workspace, section_loads)

@@ -29,7 +29,8 @@ import math
 import numpy as np
 from numba import njit
 
-from octarm_gym.model._pcc_kernels import STATUS_DEGENERATE, STATUS_NONFINITE, STATUS_OK, cholesky_solve
+from octarm_gym.model._pcc_kernels import cholesky_solve
+from octarm_gym.model.integrator import make_integrator
 
 _STUMPFF_BRANCH = 4.0   # x = a^2 below: series for c5, c6 and the downward recursion
 _STUMPFF_TERMS = 11     # truncation error < 1e-19 at x < 4
@@ -551,78 +552,18 @@ def frames_batch(Q, P, R) -> None:
 
 
 @njit(cache=True)
-def _rk4(q, v, tau, dt, args, ws, st) -> int:
-    """One classical RK4 step in place; returns a status code."""
-    mass, inertia, gravity, ke, kb, s0, damping, nodes, weights = args
-    k1v, k2v, k3v, k4v, acc_q, qt, vt = st
-    ndof = q.shape[0]
-    ok = accel(q, v, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes, weights, ws, k1v)
-    for r in range(ndof):
-        acc_q[r] = v[r]
-        qt[r] = q[r] + 0.5 * dt * v[r]
-        vt[r] = v[r] + 0.5 * dt * k1v[r]
-    ok &= accel(qt, vt, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes, weights, ws, k2v)
-    for r in range(ndof):
-        acc_q[r] += 2.0 * vt[r]
-        qt[r] = q[r] + 0.5 * dt * vt[r]
-        vt[r] = v[r] + 0.5 * dt * k2v[r]
-    ok &= accel(qt, vt, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes, weights, ws, k3v)
-    for r in range(ndof):
-        acc_q[r] += 2.0 * vt[r]
-        qt[r] = q[r] + dt * vt[r]
-        vt[r] = v[r] + dt * k3v[r]
-    ok &= accel(qt, vt, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes, weights, ws, k4v)
-    if not ok:
-        return STATUS_DEGENERATE
-    for r in range(ndof):
-        acc_q[r] += vt[r]
-        qt[r] = q[r] + dt / 6.0 * acc_q[r]
-        vt[r] = v[r] + dt / 6.0 * (k1v[r] + 2.0 * k2v[r] + 2.0 * k3v[r] + k4v[r])
-    return _commit(q, v, qt, vt)
-
-
-@njit(cache=True)
-def _euler(q, v, tau, dt, args, ws, st) -> int:
-    """One semi-implicit Euler step in place (velocity first, then position with it)."""
-    mass, inertia, gravity, ke, kb, s0, damping, nodes, weights = args
-    a, _, _, _, _, qt, vt = st
-    if not accel(q, v, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes, weights, ws, a):
-        return STATUS_DEGENERATE
-    for r in range(q.shape[0]):
-        vt[r] = v[r] + dt * a[r]
-        qt[r] = q[r] + dt * vt[r]
-    return _commit(q, v, qt, vt)
+def workspace(ndof: int):
+    """The workspace of :func:`accel` for ``ndof = 3n``."""
+    return alloc(ndof // 3)
 
 
 @njit(cache=True, inline="always")
-def _commit(q, v, qt, vt) -> int:
-    """Copy the trial state into ``(q, v)`` if it is finite."""
-    for r in range(q.shape[0]):
-        if not (math.isfinite(qt[r]) and math.isfinite(vt[r])):
-            return STATUS_NONFINITE
-    for r in range(q.shape[0]):
-        q[r] = qt[r]
-        v[r] = vt[r]
-    return STATUS_OK
+def accel_state(q, qd, tau, args, ws, qdd) -> bool:
+    """:func:`accel` with the model arguments ``args = (mass, inertia, gravity, ke, kb, s0,
+    damping, nodes, weights)``: the acceleration function of the integrator."""
+    mass, inertia, gravity, ke, kb, s0, damping, nodes, weights = args
+    return accel(q, qd, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes, weights, ws, qdd)
 
 
-@njit(cache=True)
-def integrate_batch(Q, QD, TAU, dt, n_steps, method, args, status) -> None:
-    """Advance ``(Q, QD)`` in place by ``n_steps`` steps of ``dt`` under constant ``TAU``
-    (``method`` 0 = RK4, 1 = semi-implicit Euler). A row that turns non-finite or reaches a
-    non-PD mass matrix keeps its last finite state and is flagged in ``status``."""
-    ndof = Q.shape[1]
-    ws = alloc(ndof // 3)
-    st = (np.empty(ndof), np.empty(ndof), np.empty(ndof), np.empty(ndof), np.empty(ndof),
-          np.empty(ndof), np.empty(ndof))
-    for b in range(Q.shape[0]):
-        if status[b] != STATUS_OK:
-            continue
-        for _ in range(n_steps):
-            if method == 0:
-                code = _rk4(Q[b], QD[b], TAU[b], dt, args, ws, st)
-            else:
-                code = _euler(Q[b], QD[b], TAU[b], dt, args, ws, st)
-            if code != STATUS_OK:
-                status[b] = code
-                break
+# the spatial model's integrator (RK4 / semi-implicit Euler, octarm_gym.model.integrator)
+integrate_rows, integrate_parallel = make_integrator(accel_state, workspace)

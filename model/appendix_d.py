@@ -41,7 +41,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from octarm_gym.model._pcc_kernels import STATUS_DEGENERATE, STATUS_NONFINITE, STATUS_OK
+from octarm_gym.model.integrator import (STATUS_DEGENERATE, STATUS_NONFINITE, STATUS_OK,
+                                         commit_rows, stage_rows)
 from octarm_gym.model.lagrangian import LagrangianModel
 from octarm_gym.model.params import PlanarParams, default_params
 
@@ -454,35 +455,27 @@ class AppendixDModel(LagrangianModel):
         t = self._compute(Q, QD, False)
         return _solve(t["M"], TAU - t["h"], self.require_pd)
 
-    def _integrate(self, Q, QD, TAU, dt, n_steps, method, status) -> None:
-        live = status == STATUS_OK
+    def _integrate(self, Q, QD, TAU, L, APP, dt, n_steps, method, status) -> None:
+        """The stages and the status rule of :mod:`octarm_gym.model.integrator`, driven over
+        the live rows with the (numpy) accelerations of :meth:`_accel`; a NaN acceleration
+        (undefined, or ``M`` not PD / singular) is a degenerate state. No section loads."""
+        status[~(np.isfinite(Q).all(axis=1) & np.isfinite(QD).all(axis=1)
+                 & np.isfinite(TAU).all(axis=1))] = STATUS_NONFINITE
         for _ in range(n_steps):
-            live &= self.defined(Q)
-            status[(status == STATUS_OK) & ~live] = STATUS_DEGENERATE
-            if not np.any(live):
+            status[(status == STATUS_OK) & ~self.defined(Q)] = STATUS_DEGENERATE
+            rows = np.flatnonzero(status == STATUS_OK)
+            if rows.size == 0:
                 return
-            rows = np.flatnonzero(live)
             q, v, tau = Q[rows], QD[rows], TAU[rows]
-            if method == 0:
-                k1 = self._accel(q, v, tau)
-                k2 = self._accel(q + 0.5 * dt * v, v + 0.5 * dt * k1, tau)
-                k3 = self._accel(q + 0.5 * dt * (v + 0.5 * dt * k1), v + 0.5 * dt * k2, tau)
-                k4 = self._accel(q + dt * (v + 0.5 * dt * k2), v + dt * k3, tau)
-                qn = q + dt / 6 * (v + 2 * (v + 0.5 * dt * k1) + 2 * (v + 0.5 * dt * k2) + (v + dt * k3))
-                vn = v + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-                stages = (k1, k2, k3, k4)
-            else:
-                a = self._accel(q, v, tau)
-                vn = v + dt * a
-                qn = q + dt * vn
-                stages = (a,)
-            # a NaN stage is a degenerate state (undefined, or M not PD / singular)
-            degenerate = np.any([np.isnan(k).any(axis=1) for k in stages], axis=0)
-            ok = ~degenerate & np.isfinite(qn).all(axis=1) & np.isfinite(vn).all(axis=1)
-            status[rows[degenerate]] = STATUS_DEGENERATE
-            status[rows[~ok & ~degenerate]] = STATUS_NONFINITE
-            Q[rows[ok]], QD[rows[ok]] = qn[ok], vn[ok]
-            live[rows[~ok]] = False
+            qt, vt, sq, sv = q.copy(), v.copy(), np.zeros_like(q), np.zeros_like(q)
+            ok = np.ones(rows.size, dtype=bool)
+            for stage in range(4 if method == 0 else 1):
+                a = self._accel(qt, vt, tau)
+                ok &= ~np.isnan(a).any(axis=1)
+                stage_rows(stage, method, dt, q, v, a, qt, vt, sq, sv)
+            codes = np.empty(rows.size, dtype=np.int64)
+            commit_rows(q, v, qt, vt, ok, codes)
+            status[rows], Q[rows], QD[rows] = codes, q, v
 
     def _accel(self, Q: np.ndarray, QD: np.ndarray, TAU: np.ndarray) -> np.ndarray:
         """Accelerations for the integrator; NaN rows where undefined or not PD."""

@@ -1,23 +1,48 @@
-"""The public method layer of an arm model in the form of thesis (3.3).
+"""The public method layer of every arm model in the form of thesis (3.3).
 
     M(q) qdd + C(q, qd) qd + G(q) + B(q) + E(q) + D qd = tau
 
-A model subclasses :class:`LagrangianModel` and supplies three batched kernels on flattened
-``(B, n)`` arrays (:meth:`~LagrangianModel._compute`, :meth:`~LagrangianModel._forward`,
-:meth:`~LagrangianModel._integrate`); this class gives every model the same methods, the same
-``(..., n)`` batching and broadcasting, and the same integrator names and status codes as
-:class:`octarm_gym.model.dynamics.PlanarPCC`.
+A model subclasses :class:`LagrangianModel` and supplies batched kernels on flattened
+``(B, n)`` arrays: :meth:`~LagrangianModel._compute` (the terms), :meth:`~LagrangianModel._forward`
+(the accelerations) and the integrator, either compiled (``_integrators``, made by
+:func:`octarm_gym.model.integrator.make_integrator`, with its ``_integrator_args``) or its own
+:meth:`~LagrangianModel._integrate`. This class gives every model the same methods, the same
+``(..., n)`` batching and broadcasting, and the same integrator names and status codes; one
+float64 state ``(n,)`` skips the batching (:meth:`~LagrangianModel._forward_state`), as do the
+``(B, n)`` float64 arrays the envs step.
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
-from octarm_gym.model._pcc_kernels import STATUS_NONFINITE
 from octarm_gym.model.batching import broadcast_batch
-from octarm_gym.model.dynamics import INTEGRATORS, DynamicsTerms
+from octarm_gym.model.integrator import INTEGRATORS, NO_APPLIED, NO_LOADS
+
+_F64 = np.dtype(np.float64)
+
+
+def is_state(x: object, n: int) -> bool:
+    """True for a float64 array of shape ``(n,)`` (the one-state fast path)."""
+    return type(x) is np.ndarray and x.dtype is _F64 and x.shape == (n,)
+
+
+@dataclass(frozen=True)
+class DynamicsTerms:
+    """The model terms of a state, batched like its inputs.
+
+    ``M (..., n, n)`` the inertia matrix; ``h (..., n)`` everything but ``M qdd``:
+    ``C qd + G + B + E + D qd`` (thesis (3.3), the ``N~`` of (5.1)); ``C (..., n, n)`` the
+    centripetal-Coriolis matrix if it was asked for, else None."""
+
+    M: np.ndarray
+    h: np.ndarray
+    C: np.ndarray | None = None
 
 
 @dataclass
@@ -45,6 +70,11 @@ class LagrangianModel:
 
     n_dof: int
     _damping: np.ndarray
+    # the compiled (rows, parallel) integrator and its model arguments, or None
+    _integrators: tuple[Callable, Callable] | None = None
+    _integrator_args: object = None
+    # rows x steps from which a batch is integrated on all numba threads (None: never)
+    _parallel_min_step_work: int | None = None
 
     # ------------------------------------------------------------------ kernels (subclass)
     def _compute(self, Q: np.ndarray, QD: np.ndarray, want_c: bool) -> dict[str, np.ndarray]:
@@ -56,10 +86,33 @@ class LagrangianModel:
         """Accelerations ``(B, n)``; NaN rows where the model is degenerate."""
         raise NotImplementedError
 
-    def _integrate(self, Q: np.ndarray, QD: np.ndarray, TAU: np.ndarray, dt: float,
-                   n_steps: int, method: int, status: np.ndarray) -> None:
-        """Advance ``Q, QD`` in place; flag failing rows in ``status``, never raise."""
-        raise NotImplementedError
+    def _forward_state(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Accelerations of one float64 state ``(n,)``."""
+        return self._forward(q[None], qd[None], tau[None])[0]
+
+    def _inverse_state(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """Generalized forces of one float64 state ``(n,)``."""
+        return self._inverse(q[None], qd[None], qdd[None])[0]
+
+    def _inverse(self, Q: np.ndarray, QD: np.ndarray, QDD: np.ndarray) -> np.ndarray:
+        """Generalized forces ``(B, n)`` of a flattened batch, thesis (3.3)."""
+        t = self._terms(Q, QD)
+        return np.einsum("bij,bj->bi", t.M, QDD) + t.h
+
+    def _integrate(self, Q: np.ndarray, QD: np.ndarray, TAU: np.ndarray, L: np.ndarray,
+                   APP: np.ndarray, dt: float, n_steps: int, method: int,
+                   status: np.ndarray) -> None:
+        """Advance ``Q, QD`` in place with the compiled integrator (per-step loads ``L``, their
+        mean applied force into ``APP``); flag failing rows in ``status``, never raise."""
+        rows, parallel = self._integrators
+        B = Q.shape[0]
+        work = self._parallel_min_step_work
+        threads = numba.get_num_threads()
+        if work is not None and B > 1 and B * n_steps >= work and threads > 1:
+            parallel(Q, QD, TAU, L, self._integrator_args, dt, n_steps, method, status, APP,
+                     min(B, threads))
+        else:
+            rows(Q, QD, TAU, L, self._integrator_args, dt, n_steps, method, status, APP, 0, B)
 
     # ------------------------------------------------------------------ terms
     def _terms(self, q: np.ndarray, qd: np.ndarray | None = None, want_c: bool = False) -> Terms:
@@ -75,7 +128,8 @@ class LagrangianModel:
 
     def terms(self, q: np.ndarray, qd: np.ndarray, coriolis: bool = False) -> DynamicsTerms:
         """``M`` and ``h = C qd + G + B + E + D qd`` (and ``C`` if ``coriolis``) in one model
-        evaluation, thesis (3.3); leading batch shape of ``q`` and ``qd`` broadcast."""
+        evaluation: what a controller needs per step, thesis (3.3); leading batch shape of
+        ``q`` and ``qd`` broadcast."""
         t = self._terms(q, qd, want_c=coriolis)
         C = t.shaped(t.C) if coriolis and t.C is not None else None
         return DynamicsTerms(t.shaped(t.M), t.shaped(t.h), C)
@@ -127,15 +181,18 @@ class LagrangianModel:
 
         Rows in a degenerate configuration (``M`` not positive definite) return NaN."""
         n = self.n_dof
+        if is_state(q, n) and is_state(qd, n) and is_state(tau, n):
+            return self._forward_state(q, qd, tau)
         (Q, QD, TAU), lead = broadcast_batch((q, n, "q"), (qd, n, "qd"), (tau, n, "tau"))
         return self._forward(Q, QD, TAU).reshape(lead + (n,))
 
     def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Generalized forces ``tau = M qdd + C qd + G + B + E + D qd``, thesis (3.3)."""
         n = self.n_dof
+        if is_state(q, n) and is_state(qd, n) and is_state(qdd, n):
+            return self._inverse_state(q, qd, qdd)
         (Q, QD, QDD), lead = broadcast_batch((q, n, "q"), (qd, n, "qd"), (qdd, n, "qdd"))
-        t = self._terms(Q, QD)
-        return (np.einsum("bij,bj->bi", t.M, QDD) + t.h).reshape(lead + (n,))
+        return self._inverse(Q, QD, QDD).reshape(lead + (n,))
 
     # ------------------------------------------------------------------ energies
     def kinetic_energy(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
@@ -159,20 +216,41 @@ class LagrangianModel:
         """Integrate ``n_steps`` fixed steps of ``dt`` under constant ``tau`` (zero-order hold).
 
         Returns ``(q, qd, status)``; ``status`` (shape ``(...)``, int) is 0 where the state
-        stayed finite, else a code of :data:`octarm_gym.model.dynamics.STATUS_REASONS` (that
-        row keeps its last finite state). The inputs are not modified.
+        stayed finite, else a code of :data:`octarm_gym.model.integrator.STATUS_REASONS`
+        (that row keeps its last finite state). The inputs are not modified.
         """
-        if method not in INTEGRATORS:
+        q, qd, status, _ = self._run(q, qd, tau, None, dt, n_steps, method)
+        return q, qd, status
+
+    def _run(self, q, qd, tau, loads: np.ndarray | None, dt: float, n_steps: int, method: str
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+        """:meth:`step` with optional per-step loads ``(..., n_steps, ...)`` (then also the mean
+        applied generalized force)."""
+        code = INTEGRATORS.get(method) if isinstance(method, str) else None
+        if code is None:
             raise ValueError(f"method must be one of {sorted(INTEGRATORS)}, got {method!r}")
-        if not (dt > 0 and np.isfinite(dt)):
+        if not (dt > 0 and math.isfinite(dt)):
             raise ValueError(f"dt must be a positive number, got {dt}")
-        if int(n_steps) < 0:
+        n_steps = int(n_steps)
+        if n_steps < 0:
             raise ValueError(f"n_steps must be >= 0, got {n_steps}")
         n = self.n_dof
-        (Q, QD, TAU), lead = broadcast_batch((q, n, "q"), (qd, n, "qd"), (tau, n, "tau"))
-        Q, QD = Q.copy(), QD.copy()
-        status = np.zeros(Q.shape[0], dtype=np.int64)
-        finite = np.isfinite(Q).all(axis=1) & np.isfinite(QD).all(axis=1) & np.isfinite(TAU).all(axis=1)
-        status[~finite] = STATUS_NONFINITE
-        self._integrate(Q, QD, TAU, float(dt), int(n_steps), INTEGRATORS[method], status)
-        return Q.reshape(lead + (n,)), QD.reshape(lead + (n,)), status.reshape(lead)
+        if (type(q) is np.ndarray and type(qd) is np.ndarray and type(tau) is np.ndarray
+                and q.ndim == 2 and q.shape == qd.shape == tau.shape and q.shape[1] == n
+                and q.dtype is _F64 and qd.dtype is _F64 and tau.dtype is _F64):
+            lead = q.shape[:1]  # fast path: (B, n) float64 arrays, as the envs pass them
+            Q, QD, TAU = q.copy(), qd.copy(), np.ascontiguousarray(tau)
+        else:
+            (Q, QD, TAU), lead = broadcast_batch((q, n, "q"), (qd, n, "qd"), (tau, n, "tau"))
+            Q, QD = Q.copy(), QD.copy()
+        B = Q.shape[0]
+        if loads is None:
+            L, APP = NO_LOADS, NO_APPLIED
+        else:
+            L = np.ascontiguousarray(np.broadcast_to(loads, lead + loads.shape[-3:])
+                                     ).reshape((B,) + loads.shape[-3:])
+            APP = np.empty_like(Q)
+        status = np.zeros(B, dtype=np.int64)
+        self._integrate(Q, QD, TAU, L, APP, float(dt), n_steps, code, status)
+        out = (Q.reshape(lead + (n,)), QD.reshape(lead + (n,)), status.reshape(lead))
+        return out + ((APP.reshape(lead + (n,)) if loads is not None else None),)

@@ -25,7 +25,7 @@ import numpy as np
 
 from octarm_gym.model import _spatial_kernels as S
 from octarm_gym.model.batching import broadcast_batch
-from octarm_gym.model.dynamics import _is_state, gauss_legendre_unit
+from octarm_gym.model.dynamics import gauss_legendre_unit
 from octarm_gym.model.lagrangian import LagrangianModel
 from octarm_gym.model.params import PlanarParams, default_params
 from octarm_gym.model.spatial_kinematics import from_curvature_vector, to_curvature_vector
@@ -100,7 +100,8 @@ class SpatialPCC(LagrangianModel):
         self._args = (np.ascontiguousarray(p.mass), np.ascontiguousarray(p.radius ** 2 / 4.0),
                       np.ascontiguousarray(g), np.ascontiguousarray(p.ke),
                       np.ascontiguousarray(p.kb), np.ascontiguousarray(p.s0))
-        self._kernel_args = self._args + (self._damping, self._nodes, self._weights)
+        self._integrators = (S.integrate_rows, S.integrate_parallel)
+        self._integrator_args = self._args + (self._damping, self._nodes, self._weights)
         self._n = n
 
     @property
@@ -148,22 +149,12 @@ class SpatialPCC(LagrangianModel):
             del out["C"]
         return out
 
-    def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """Accelerations ``xdd = M^-1 (tau - C xd - G - B - E - D xd)``, ``(..., 3n)``; NaN rows
-        where ``M`` is not positive definite (e.g. ``s <= 0``)."""
-        if _is_state(q, self.n_dof) and _is_state(qd, self.n_dof) and _is_state(tau, self.n_dof):
-            return self._forward(q[None], qd[None], tau[None])[0]  # one state: no broadcasting
-        return super().forward_dynamics(q, qd, tau)
-
     def _forward(self, Q: np.ndarray, QD: np.ndarray, TAU: np.ndarray) -> np.ndarray:
         QDD = np.empty_like(Q)
         mass, inertia, g, ke, kb, s0 = self._args
         S.forward_dynamics_batch(Q, QD, TAU, mass, inertia, g, ke, kb, s0, self._damping,
                                  self._nodes, self._weights, QDD)
         return QDD
-
-    def _integrate(self, Q, QD, TAU, dt, n_steps, method, status) -> None:
-        S.integrate_batch(Q, QD, TAU, dt, n_steps, method, self._kernel_args, status)
 
     # ------------------------------------------------------------------ kinematics
     def points(self, x: np.ndarray, sections: np.ndarray, us: np.ndarray,
