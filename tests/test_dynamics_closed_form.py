@@ -52,7 +52,7 @@ def test_terms_agree_with_quadrature_reference(models):
     rng = np.random.default_rng(0)
     Q = _states(rng, params, 400)
     QD = rng.normal(size=Q.shape)
-    a, b = cf._terms(Q, QD, want_C=True), ref._terms(Q, QD)
+    a, b = cf._terms(Q, QD, want_c=True), ref._terms(Q, QD, want_c=True)
     for name in ("M", "C", "G", "h"):
         if name == "G" and not np.any(params.gravity):
             np.testing.assert_array_equal(a.G, 0.0)
