@@ -444,9 +444,9 @@ def accel(q, qd, tau, pk, ws, qdd) -> bool:
 def forward_dynamics_one(q: np.ndarray, qd: np.ndarray, tau: np.ndarray,
                          pk: np.ndarray) -> np.ndarray:
     """Accelerations of one state ``(2n,)``; NaN if ``M`` is not positive definite."""
-    ws = workspace(q.shape[0])
+    M, h, G, J, W, _ = alloc(q.shape[0])
     qdd = np.empty(q.shape[0])
-    if not accel(q, qd, tau, pk, ws, qdd):
+    if not accel(q, qd, tau, pk, (M, h, J, W), qdd):
         qdd[:] = np.nan
     return qdd
 
@@ -476,9 +476,14 @@ def inverse_dynamics_one(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
 # ---------------------------------------------------------------------------- batches
 @njit(cache=True)
 def _fd_rows(Q, QD, TAU, pk, QDD, lo, hi) -> None:
-    ws = workspace(Q.shape[1])
+    ndof = Q.shape[1]
+    M, h, G, J, W, _ = alloc(ndof)
     for b in range(lo, hi):
-        if not accel(Q[b], QD[b], TAU[b], pk, ws, QDD[b]):
+        qd = QD[b]
+        sweep(Q[b], qd, qd, pk, 0, M, h, h, J)  # = accel(...), inlined by hand
+        for r in range(ndof):
+            h[r] = TAU[b, r] - h[r]
+        if not (_ldl6(M, h, QDD[b]) if ndof == 6 else ldl_solve(M, h, W, QDD[b])):
             QDD[b, :] = np.nan
 
 
