@@ -17,7 +17,7 @@ from numba.core import event
 __all__ = ["kernels_cached", "on_first_compile", "announce_if_cold"]
 
 # the kernels every planar simulation runs (module, function): their cache stands for all
-_REPRESENTATIVE = (("_pcc_closed_form", "integrate_batch"), ("_pcc_closed_form", "accel"))
+_REPRESENTATIVE = (("_pcc_closed_form", "integrate_rows"), ("_pcc_closed_form", "forward_dynamics_one"))
 _state: dict[str, Any] = {"callback": None, "done": False, "listener": None}
 
 
