@@ -21,8 +21,7 @@ import math
 import numpy as np
 from numba import njit
 
-from octarm_gym.model.integrator import (  # noqa: F401 - the status codes, re-exported
-    STATUS_DEGENERATE, STATUS_NONFINITE, STATUS_OK, make_integrator)
+from octarm_gym.model.integrator import STATUS_DEGENERATE, STATUS_NONFINITE, STATUS_OK, make_integrator  # noqa: F401 - the status codes, re-exported
 
 _SERIES_BRANCH = 0.5
 _NT = 9  # series terms: truncation error < 1e-18 at |a| < 0.5

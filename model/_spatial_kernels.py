@@ -484,8 +484,10 @@ def elastic_terms(q, ke, kb, s0, B, E) -> float:
 
 
 @njit(cache=True)
-def accel(q, qd, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes, weights, ws, qdd) -> bool:
-    """``qdd = M^-1 (tau - C qd - G - B - E - D qd)``, thesis (3.3); False if ``M`` is not PD."""
+def accel(q, qd, tau, args, ws, qdd) -> bool:
+    """``qdd = M^-1 (tau - C qd - G - B - E - D qd)``, thesis (3.3); False if ``M`` is not PD.
+    ``args = (mass, inertia, gravity, ke, kb, s0, damping, nodes, weights)``."""
+    mass, inertia, gravity, ke, kb, s0, damping, nodes, weights = args
     M, h, Bv, Ev, L, rhs, G, C = ws[3]
     section_integrals(q, qd, mass, inertia, gravity, nodes, weights, M, h, G, C, False, ws)
     elastic_terms(q, ke, kb, s0, Bv, Ev)
@@ -495,13 +497,12 @@ def accel(q, qd, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes, weight
 
 
 @njit(cache=True)
-def forward_dynamics_batch(Q, QD, TAU, mass, inertia, gravity, ke, kb, s0, damping, nodes,
-                           weights, QDD) -> None:
-    """Batched forward dynamics; rows whose ``M`` is not PD get NaN accelerations."""
+def forward_dynamics_batch(Q, QD, TAU, args, QDD) -> None:
+    """Batched forward dynamics (``args`` as :func:`accel`); rows whose ``M`` is not PD get
+    NaN accelerations."""
     ws = alloc(Q.shape[1] // 3)
     for b in range(Q.shape[0]):
-        if not accel(Q[b], QD[b], TAU[b], mass, inertia, gravity, ke, kb, s0, damping, nodes,
-                     weights, ws, QDD[b]):
+        if not accel(Q[b], QD[b], TAU[b], args, ws, QDD[b]):
             QDD[b, :] = np.nan
 
 
@@ -557,13 +558,5 @@ def workspace(ndof: int):
     return alloc(ndof // 3)
 
 
-@njit(cache=True, inline="always")
-def accel_state(q, qd, tau, args, ws, qdd) -> bool:
-    """:func:`accel` with the model arguments ``args = (mass, inertia, gravity, ke, kb, s0,
-    damping, nodes, weights)``: the acceleration function of the integrator."""
-    mass, inertia, gravity, ke, kb, s0, damping, nodes, weights = args
-    return accel(q, qd, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes, weights, ws, qdd)
-
-
 # the spatial model's integrator (RK4 / semi-implicit Euler, octarm_gym.model.integrator)
-integrate_rows, integrate_parallel = make_integrator(accel_state, workspace)
+integrate_rows, integrate_parallel = make_integrator(accel, workspace)

@@ -41,8 +41,13 @@ from collections.abc import Callable
 
 import numpy as np
 
-from octarm_gym.model.integrator import (STATUS_DEGENERATE, STATUS_NONFINITE, STATUS_OK,
-                                         commit_rows, stage_rows)
+from octarm_gym.model.integrator import (
+    STATUS_DEGENERATE,
+    STATUS_NONFINITE,
+    STATUS_OK,
+    commit_rows,
+    stage_rows,
+)
 from octarm_gym.model.lagrangian import LagrangianModel
 from octarm_gym.model.params import PlanarParams, default_params
 

@@ -99,7 +99,7 @@ def _integrate_rows(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, h
     the step, their mean into ``APP``. A row with a non-finite input or a nonzero ``status`` on
     entry is not advanced (its loads still count as applied)."""
     ndof = Q.shape[1]
-    ws = ALLOC(ndof)
+    ws = ALLOC(ndof)  # noqa: F821 - ALLOC, ACCEL, LOAD_FORCES, ROWS: bound by _specialize
     X = np.empty((6, ndof))
     a, qt, vt, sq, sv, tl = X[0], X[1], X[2], X[3], X[4], X[5]
     n_stages = 4 if method == 0 else 1
@@ -116,7 +116,7 @@ def _integrate_rows(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, h
                 APP[b, r] = 0.0
         for step in range(n_steps):
             if loaded:
-                LOAD_FORCES(q, TAU[b], L[b, step], tl)
+                LOAD_FORCES(q, TAU[b], L[b, step], tl)  # noqa: F821
                 for r in range(ndof):
                     APP[b, r] += tl[r]
                 tau = tl
@@ -129,7 +129,7 @@ def _integrate_rows(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, h
                 sq[r] = 0.0
                 sv[r] = 0.0
             for stage in range(n_stages):
-                ok &= ACCEL(qt, vt, tau, args, ws, a)
+                ok &= ACCEL(qt, vt, tau, args, ws, a)  # noqa: F821
                 if stage_update(stage, method, dt, q, v, a, qt, vt, sq, sv):
                     break
             status[b] = commit(q, v, qt, vt, ok)
@@ -142,7 +142,7 @@ def _integrate_parallel(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, n
     """``ROWS`` over ``n_chunks`` contiguous row blocks in parallel."""
     B = Q.shape[0]
     for c in prange(n_chunks):
-        ROWS(Q, QD, TAU, L, args, dt, n_steps, method, status, APP,
+        ROWS(Q, QD, TAU, L, args, dt, n_steps, method, status, APP,  # noqa: F821
              c * B // n_chunks, (c + 1) * B // n_chunks)
 
 

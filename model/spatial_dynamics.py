@@ -151,9 +151,7 @@ class SpatialPCC(LagrangianModel):
 
     def _forward(self, Q: np.ndarray, QD: np.ndarray, TAU: np.ndarray) -> np.ndarray:
         QDD = np.empty_like(Q)
-        mass, inertia, g, ke, kb, s0 = self._args
-        S.forward_dynamics_batch(Q, QD, TAU, mass, inertia, g, ke, kb, s0, self._damping,
-                                 self._nodes, self._weights, QDD)
+        S.forward_dynamics_batch(Q, QD, TAU, self._integrator_args, QDD)
         return QDD
 
     # ------------------------------------------------------------------ kinematics
