@@ -20,7 +20,7 @@ import numpy as np
 from octarm_gym.model import _pcc_closed_form as CF
 from octarm_gym.model import _pcc_kernels as K
 from octarm_gym.model.integrator import INTEGRATORS, STATUS_REASONS
-from octarm_gym.model.lagrangian import DynamicsTerms, LagrangianModel
+from octarm_gym.model.lagrangian import DynamicsTerms, LagrangianModel, is_state
 from octarm_gym.model.params import PlanarParams, default_params
 
 __all__ = ["INTEGRATORS", "STATUS_REASONS", "DynamicsTerms", "PlanarPCC", "gauss_legendre_unit",
@@ -110,10 +110,13 @@ class PlanarPCC(LagrangianModel):
             CF.forward_dynamics_batch(Q, QD, TAU, self._pk, QDD)
         return QDD
 
-    def _forward_state(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        if self.n_nodes is None:
+    def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """As :meth:`LagrangianModel.forward_dynamics`; one float64 state ``(2n,)`` of the
+        closed-form kernel is one compiled call (the controllers' per-step path)."""
+        n = self.n_dof
+        if self.n_nodes is None and is_state(q, n) and is_state(qd, n) and is_state(tau, n):
             return CF.forward_dynamics_one(q, qd, tau, self._pk)
-        return super()._forward_state(q, qd, tau)
+        return super().forward_dynamics(q, qd, tau)
 
     def _inverse_state(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         if self.n_nodes is None:
