@@ -80,9 +80,10 @@ scenarios:
   # episode's seed (hidden: seed) within the hidden_ranges of configs/hardware/emulator.yaml;
   # the baselines run with the calibration's policy_defaults, as `octarm deploy` runs them.
   # A safety stop is a failure ("safety stop (hard_limit): ..."). episodes: at most this many
-  # episodes per rig cell (a rig step costs about ten simulated ones; README "Sim-to-real").
+  # episodes per rig cell: a 10 s rig episode costs 2-6 s on an idle machine, minutes on a
+  # loaded one (README "Sim-to-real").
   rig:
-    rig: {episodes: 3, hidden: seed, calibration: octarm, emulator: {}}
+    rig: {episodes: 5, hidden: seed, calibration: octarm, emulator: {}}
 
 # names of the policy registry (the baselines: baselines/registry.py); a policy
 # runs only on the tasks it applies to. overrides: keyword arguments of its factory.
@@ -92,6 +93,7 @@ policies:
   sliding_mode_boundary_layer: {overrides: {}}
   computed_torque_pd_lag_comp: {overrides: {}}              # pneumatic lag compensated
   sliding_mode_boundary_layer_lag_comp: {overrides: {}}
+  computed_torque_pid: {overrides: {}}                      # integral action (rig's static force error)
   teleop_feedback_linearization: {overrides: {}}
   resolved_rate_self_motion: {overrides: {}}
   resolved_rate_reach: {overrides: {}}
@@ -103,7 +105,8 @@ policies:
 # its training env: shipped reference agents (agents/zoo/<name>, trained from
 # configs/agents/<name>.yml; README "Learned agents") or run directories / .onnx files
 # relative to this file. `octarm leaderboard --no-trained` leaves them out.
-trained: [ppo_residual_tracking, ppo_tracking, ppo_residual_self_motion_dynamic, ppo_residual_teleop]
+trained: [ppo_residual_tracking, ppo_tracking, ppo_residual_self_motion_dynamic, ppo_residual_teleop,
+          ppo_residual_tracking_rig, ppo_self_motion_dynamic_rig]
 
 quick:
   seeds: [0]

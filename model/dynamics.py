@@ -19,12 +19,13 @@ import numpy as np
 
 from octarm_gym.model import _pcc_closed_form as CF
 from octarm_gym.model import _pcc_kernels as K
-from octarm_gym.model.integrator import INTEGRATORS, STATUS_REASONS
+from octarm_gym.model.integrator import (INTEGRATORS, STATUS_DEGENERATE, STATUS_NONFINITE,
+                                         STATUS_OK, STATUS_REASONS)
 from octarm_gym.model.lagrangian import DynamicsTerms, LagrangianModel, is_state
 from octarm_gym.model.params import PlanarParams, default_params
 
-__all__ = ["INTEGRATORS", "STATUS_REASONS", "DynamicsTerms", "PlanarPCC", "gauss_legendre_unit",
-           "section_load_forces"]
+__all__ = ["INTEGRATORS", "STATUS_DEGENERATE", "STATUS_NONFINITE", "STATUS_OK", "STATUS_REASONS",
+           "DynamicsTerms", "PlanarPCC", "gauss_legendre_unit", "section_load_forces"]
 
 # batches at least this large (rows, rows x steps for the integrator) run on all numba threads
 _PARALLEL_MIN_FD_ROWS = 256

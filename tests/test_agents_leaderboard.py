@@ -72,7 +72,9 @@ def test_the_training_evaluator_uses_the_leaderboard_beside_the_best_baseline(tm
                       eval_episode_seconds=0.5)
     cache = tmp_path / "reference.json"
     ev = LeaderboardEvaluator(cfg, cache=cache, workers=1)
-    assert ev.reference_name in ("computed_torque_pd", "sliding_mode_boundary_layer")
+    # the best baseline on the evaluation episodes is a model-based controller, never a floor
+    assert ev.reference_name.startswith(("computed_torque", "sliding_mode"))
+    assert ev.reference_name not in ("zero", "random")
     result = ev(make_policy)
     assert {"return", "failure_rate", "rms_config_error", "ref_rms_config_error"} <= set(
         result.metrics)
@@ -127,8 +129,8 @@ def test_the_configs_trained_agents_rank_by_default_and_no_trained_leaves_them_o
 
 
 @pytest.mark.parametrize("trained, needle", [(["no_such_agent"], "no_such_agent"),
-                                             ("ppo_tracking", "must be a list"),
-                                             ([3], "names or paths")])
+                                             ("ppo_tracking", "key 'trained': Input should be a valid list"),
+                                             ([3], "key 'trained.0': Input should be a valid string")])
 def test_a_bad_trained_entry_is_one_line_before_any_episode(tmp_path, capsys, trained, needle):
     config = _config_with_trained(tmp_path, trained)
     out = tmp_path / "results"
