@@ -21,7 +21,8 @@ import math
 import numpy as np
 from numba import njit
 
-from octarm_gym.model.integrator import STATUS_DEGENERATE, STATUS_NONFINITE, STATUS_OK, make_integrator  # noqa: F401 - the status codes, re-exported
+from octarm_gym.model.integrator import (  # noqa: F401 - the status codes, re-exported
+    STATUS_DEGENERATE, STATUS_NONFINITE, STATUS_OK, in_chunks, row_loop, with_workspace)
 
 _SERIES_BRANCH = 0.5
 _NT = 9  # series terms: truncation error < 1e-18 at |a| < 0.5
@@ -473,5 +474,22 @@ def section_loads(q, tau, loads, out) -> None:
         out[2 * i + 1] = tau[2 * i + 1] + q[2 * i] * m
 
 
-# the reference kernel's integrator (RK4 / semi-implicit Euler, octarm_gym.model.integrator)
-integrate_rows, integrate_parallel = make_integrator(accel_state, workspace, section_loads)
+# the reference kernel's integrator, RK4 / semi-implicit Euler (the templates of
+# octarm_gym.model.integrator)
+@njit(cache=True, _nrt=False)
+def _integrate_kernel(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi, ws, X) -> None:
+    row_loop(accel_state, section_loads, Q, QD, TAU, L, args, dt, n_steps, method, status, APP,
+             lo, hi, ws, X)
+
+
+@njit(cache=True)
+def integrate_rows(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi) -> None:
+    """Rows ``lo..hi`` advanced in place (:func:`~octarm_gym.model.integrator.row_loop`)."""
+    with_workspace(_integrate_kernel, workspace, Q, QD, TAU, L, args, dt, n_steps, method,
+                   status, APP, lo, hi)
+
+
+@njit(cache=True, parallel=True)
+def integrate_parallel(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, n_chunks) -> None:
+    """:func:`integrate_rows` over ``n_chunks`` row blocks on numba threads."""
+    in_chunks(integrate_rows, Q, QD, TAU, L, args, dt, n_steps, method, status, APP, n_chunks)

@@ -30,7 +30,7 @@ import numpy as np
 from numba import njit
 
 from octarm_gym.model._pcc_kernels import cholesky_solve
-from octarm_gym.model.integrator import make_integrator
+from octarm_gym.model.integrator import in_chunks, no_load_forces, row_loop, with_workspace
 
 _STUMPFF_BRANCH = 4.0   # x = a^2 below: series for c5, c6 and the downward recursion
 _STUMPFF_TERMS = 11     # truncation error < 1e-19 at x < 4
@@ -558,5 +558,22 @@ def workspace(ndof: int):
     return alloc(ndof // 3)
 
 
-# the spatial model's integrator (RK4 / semi-implicit Euler, octarm_gym.model.integrator)
-integrate_rows, integrate_parallel = make_integrator(accel, workspace)
+# the spatial model's integrator, RK4 / semi-implicit Euler (the templates of
+# octarm_gym.model.integrator)
+@njit(cache=True, _nrt=False)
+def _integrate_kernel(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi, ws, X) -> None:
+    row_loop(accel, no_load_forces, Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi,
+             ws, X)
+
+
+@njit(cache=True)
+def integrate_rows(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi) -> None:
+    """Rows ``lo..hi`` advanced in place (:func:`~octarm_gym.model.integrator.row_loop`)."""
+    with_workspace(_integrate_kernel, workspace, Q, QD, TAU, L, args, dt, n_steps, method,
+                   status, APP, lo, hi)
+
+
+@njit(cache=True, parallel=True)
+def integrate_parallel(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, n_chunks) -> None:
+    """:func:`integrate_rows` over ``n_chunks`` row blocks on numba threads."""
+    in_chunks(integrate_rows, Q, QD, TAU, L, args, dt, n_steps, method, status, APP, n_chunks)

@@ -1,10 +1,36 @@
 """The one fixed-step integrator of every arm model: classical RK4 and semi-implicit Euler.
 
-:func:`make_integrator` compiles the row loop for a model's acceleration function (numba),
-serial and parallel; the stage arithmetic (:func:`stage_update`) and the status rule
-(:func:`commit`) are the same inline functions for every model. A model whose acceleration is
-not compiled (:class:`~octarm_gym.model.appendix_d.AppendixDModel`) drives those same two
-functions over its rows (:func:`stage_rows`, :func:`commit_rows`).
+The row loop (:func:`row_loop`) is written once and takes the model's acceleration function;
+each compiled kernel module defines its integrator from it as three module-level functions
+(numba caches them keyed on that module's file, like every kernel of the package)::
+
+    @njit(cache=True, _nrt=False)
+    def _integrate_kernel(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi, ws, X):
+        row_loop(accel, load_forces, Q, QD, TAU, L, args, dt, n_steps, method, status, APP,
+                 lo, hi, ws, X)
+
+    @njit(cache=True)
+    def integrate_rows(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi):
+        with_workspace(_integrate_kernel, workspace, Q, QD, TAU, L, args, dt, n_steps, method,
+                       status, APP, lo, hi)
+
+    @njit(cache=True, parallel=True)
+    def integrate_parallel(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, n_chunks):
+        in_chunks(integrate_rows, Q, QD, TAU, L, args, dt, n_steps, method, status, APP, n_chunks)
+
+The three templates are inlined there (``inline="always"``), and so is an acceleration
+function declared ``inline="always"``: the row loop is one compiled function per model, as
+fast as a hand-written one. The kernel is compiled without numba's reference counting
+(``_nrt=False``; it allocates nothing, :func:`with_workspace` does): the arrays that the
+inlined functions name would otherwise cost an atomic increment and decrement each, at every
+stage (40 % of a planar step). An edit of this file reaches a cached kernel only when that
+kernel's own module changes or its cache is cleared (numba's cache follows one file).
+
+The stage arithmetic (:func:`rk4_weights`, :func:`rk4_element`, :func:`rk4_end`,
+:func:`euler_element`, one coordinate each) and the status rule (:func:`commit`) are the same
+inline functions for every model. A model whose acceleration is not compiled
+(:class:`~octarm_gym.model.appendix_d.AppendixDModel`) drives those same functions over its
+rows (:func:`stage_rows`, :func:`commit_rows`).
 
 Status codes of a row: :data:`STATUS_OK`; :data:`STATUS_NONFINITE` (a non-finite input or
 state, diverged); :data:`STATUS_DEGENERATE` (an acceleration failed: mass matrix not positive
@@ -14,9 +40,6 @@ definite, or the model undefined there). A failing row keeps its last finite sta
 from __future__ import annotations
 
 import math
-import os
-import types
-from collections.abc import Callable
 
 import numpy as np
 from numba import njit, prange
@@ -32,34 +55,32 @@ NO_APPLIED = np.empty((0, 0))
 
 
 @njit(cache=True, inline="always")
-def stage_update(stage, method, dt, q, v, a, qt, vt, sq, sv) -> bool:
-    """Take the acceleration ``a`` at the trial state ``(qt, vt)`` of ``stage``; write the next
-    stage's trial state, or after the last stage the end of the step, into ``(qt, vt)``.
-    Returns True after the last stage.
+def rk4_weights(stage: int, dt: float) -> tuple[float, float]:
+    """Classical RK4, stage ``0..3``: the weight ``w`` (``1, 2, 2, 1``) of the slope taken at
+    this stage's trial state and the offset ``c`` (``dt/2, dt/2, dt``) of the next trial state."""
+    return (1.0 if stage == 0 or stage == 3 else 2.0), (dt if stage == 2 else 0.5 * dt)
 
-    ``method`` 0, classical RK4: stages at ``0, dt/2, dt/2, dt`` with weights ``1, 2, 2, 1``
-    summed in ``sq``, ``sv`` (zero on entry). ``method`` 1, semi-implicit Euler: the velocity
-    first, then the position with the new velocity (symplectic for a constant ``M``, first
-    order here)."""
-    ndof = q.shape[0]
-    if method != 0:
-        for r in range(ndof):
-            vt[r] = v[r] + dt * a[r]
-            qt[r] = q[r] + dt * vt[r]
-        return True
-    w = 1.0 if stage == 0 or stage == 3 else 2.0
-    c = dt if stage == 2 else 0.5 * dt
-    for r in range(ndof):
-        sq[r] += w * vt[r]
-        sv[r] += w * a[r]
-        qt[r] = q[r] + c * vt[r]
-        vt[r] = v[r] + c * a[r]
-    if stage < 3:
-        return False
-    for r in range(ndof):
-        qt[r] = q[r] + dt / 6.0 * sq[r]
-        vt[r] = v[r] + dt / 6.0 * sv[r]
-    return True
+
+@njit(cache=True, inline="always")
+def rk4_element(w, c, q, v, a, vt, sq, sv) -> tuple[float, float, float, float]:
+    """One coordinate of an RK4 stage: the slopes ``(vt, a)`` of the trial state, weighted
+    ``w``, added to the sums ``(sq, sv)``; the next trial state ``(q + c vt, v + c a)``.
+    Returns ``(qt, vt, sq, sv)``."""
+    return q + c * vt, v + c * a, sq + w * vt, sv + w * a
+
+
+@njit(cache=True, inline="always")
+def rk4_end(dt, q, v, sq, sv) -> tuple[float, float]:
+    """One coordinate of the end of an RK4 step: ``(q, v) + dt/6 (sq, sv)``."""
+    return q + dt / 6.0 * sq, v + dt / 6.0 * sv
+
+
+@njit(cache=True, inline="always")
+def euler_element(dt, q, v, a) -> tuple[float, float]:
+    """One coordinate of a semi-implicit Euler step: the velocity first, then the position with
+    the new velocity (symplectic for a constant ``M``, first order here)."""
+    vn = v + dt * a
+    return q + dt * vn, vn
 
 
 @njit(cache=True, inline="always")
@@ -79,9 +100,19 @@ def commit(q, v, qt, vt, ok) -> int:
 
 @njit(cache=True)
 def stage_rows(stage, method, dt, Q, V, A, QT, VT, SQ, SV) -> None:
-    """:func:`stage_update` of every row (the driver of a model without a compiled acceleration)."""
+    """Stage ``stage`` of every row (the driver of a model without a compiled acceleration):
+    from the accelerations ``A`` at the trial states ``(QT, VT)``, the next trial states, or
+    after the last stage the ends of the step (:func:`row_loop`'s arithmetic)."""
+    w, c = rk4_weights(stage, dt)
     for b in range(Q.shape[0]):
-        stage_update(stage, method, dt, Q[b], V[b], A[b], QT[b], VT[b], SQ[b], SV[b])
+        for r in range(Q.shape[1]):
+            if method != 0:
+                QT[b, r], VT[b, r] = euler_element(dt, Q[b, r], V[b, r], A[b, r])
+                continue
+            QT[b, r], VT[b, r], SQ[b, r], SV[b, r] = rk4_element(
+                w, c, Q[b, r], V[b, r], A[b, r], VT[b, r], SQ[b, r], SV[b, r])
+            if stage == 3:
+                QT[b, r], VT[b, r] = rk4_end(dt, Q[b, r], V[b, r], SQ[b, r], SV[b, r])
 
 
 @njit(cache=True)
@@ -91,16 +122,19 @@ def commit_rows(Q, V, QT, VT, OK, status) -> None:
         status[b] = commit(Q[b], V[b], QT[b], VT[b], OK[b])
 
 
-def _integrate_rows(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi):
+@njit(inline="always")
+def row_loop(accel, load_forces, Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi,
+             ws, X) -> None:
     """Rows ``lo..hi``: advance ``(Q, QD)`` in place by ``n_steps`` steps of ``dt``.
 
+    ``accel(q, v, tau, args, ws, out) -> bool`` writes the accelerations of one state into
+    ``out`` and returns False where they fail (a degenerate state); ``ws`` is its workspace.
     Generalized forces: ``TAU`` (constant) or, if ``L (B, n_steps, ...)`` is not empty,
-    ``LOAD_FORCES(q, TAU[b], L[b, step], out)`` at each step's initial configuration, held over
-    the step, their mean into ``APP``. A row with a non-finite input or a nonzero ``status`` on
-    entry is not advanced (its loads still count as applied)."""
+    ``load_forces(q, TAU[b], L[b, step], out)`` at each step's initial configuration, held over
+    the step, their mean into ``APP``. ``method``: a value of :data:`INTEGRATORS`. ``X (6,
+    ndof)`` is the loop's own workspace. A row with a non-finite input or a nonzero ``status``
+    on entry is not advanced (its loads still count as applied). Allocates nothing."""
     ndof = Q.shape[1]
-    ws = ALLOC(ndof)  # noqa: F821 - ALLOC, ACCEL, LOAD_FORCES, ROWS: bound by _specialize
-    X = np.empty((6, ndof))
     a, qt, vt, sq, sv, tl = X[0], X[1], X[2], X[3], X[4], X[5]
     n_stages = 4 if method == 0 else 1
     loaded = L.shape[0] > 0
@@ -116,7 +150,7 @@ def _integrate_rows(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, h
                 APP[b, r] = 0.0
         for step in range(n_steps):
             if loaded:
-                LOAD_FORCES(q, TAU[b], L[b, step], tl)  # noqa: F821
+                load_forces(q, TAU[b], L[b, step], tl)
                 for r in range(ndof):
                     APP[b, r] += tl[r]
                 tau = tl
@@ -129,21 +163,42 @@ def _integrate_rows(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, h
                 sq[r] = 0.0
                 sv[r] = 0.0
             for stage in range(n_stages):
-                ok &= ACCEL(qt, vt, tau, args, ws, a)  # noqa: F821
-                if stage_update(stage, method, dt, q, v, a, qt, vt, sq, sv):
+                ok &= accel(qt, vt, tau, args, ws, a)
+                if method != 0:
+                    for r in range(ndof):
+                        qt[r], vt[r] = euler_element(dt, q[r], v[r], a[r])
                     break
+                w, c = rk4_weights(stage, dt)
+                for r in range(ndof):
+                    qt[r], vt[r], sq[r], sv[r] = rk4_element(w, c, q[r], v[r], a[r], vt[r],
+                                                             sq[r], sv[r])
+            if method == 0:
+                for r in range(ndof):
+                    qt[r], vt[r] = rk4_end(dt, q[r], v[r], sq[r], sv[r])
             status[b] = commit(q, v, qt, vt, ok)
         if loaded and n_steps > 0:
             for r in range(ndof):
                 APP[b, r] /= n_steps
 
 
-def _integrate_parallel(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, n_chunks):
-    """``ROWS`` over ``n_chunks`` contiguous row blocks in parallel."""
+@njit(inline="always")
+def with_workspace(kernel, alloc, Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo,
+                   hi) -> None:
+    """``kernel`` (a compiled :func:`row_loop`) on rows ``lo..hi`` with the workspaces it needs:
+    ``alloc(ndof)`` for the acceleration and the loop's ``(6, ndof)``."""
+    ndof = Q.shape[1]
+    kernel(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi, alloc(ndof),
+           np.empty((6, ndof)))
+
+
+@njit(inline="always")
+def in_chunks(rows, Q, QD, TAU, L, args, dt, n_steps, method, status, APP, n_chunks) -> None:
+    """``rows`` (the integrator of :func:`with_workspace`) over ``n_chunks`` contiguous row
+    blocks on numba threads (inside a ``parallel=True`` function)."""
     B = Q.shape[0]
     for c in prange(n_chunks):
-        ROWS(Q, QD, TAU, L, args, dt, n_steps, method, status, APP,  # noqa: F821
-             c * B // n_chunks, (c + 1) * B // n_chunks)
+        rows(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, c * B // n_chunks,
+             (c + 1) * B // n_chunks)
 
 
 @njit(cache=True, inline="always")
@@ -151,38 +206,3 @@ def no_load_forces(q, tau, loads, out) -> None:
     """The load map of a model without section loads: ``out = tau``."""
     for r in range(q.shape[0]):
         out[r] = tau[r]
-
-
-def _specialize(template: Callable, name: str, parallel: bool, source: str, **names):
-    """``template`` compiled with the global ``names`` bound (numba caches it on disk). The
-    name carries the stamp of ``source`` (the file of the acceleration) so that an edit there
-    recompiles, as numba does for an edit of this file."""
-    st = os.stat(source)
-    tag = f"{name}_{st.st_mtime_ns:x}_{st.st_size:x}"
-    fn = types.FunctionType(template.__code__, {**template.__globals__, **names}, tag)
-    fn.__qualname__ = tag
-    fn.__doc__ = template.__doc__
-    return njit(cache=True, parallel=parallel)(fn)
-
-
-def make_integrator(accel: Callable, alloc: Callable, load_forces: Callable = no_load_forces
-                    ) -> tuple[Callable, Callable]:
-    """The integrator of one model: ``(rows, parallel)`` compiled functions.
-
-    ``accel(q, v, tau, args, ws, out) -> bool`` (numba, preferably ``inline="always"``) writes
-    the accelerations of one state into ``out`` and returns False where they fail (a degenerate
-    state); ``alloc(n_dof)`` makes its workspace ``ws`` (once per call); ``load_forces(q, tau,
-    loads, out)`` maps one step's loads to generalized forces.
-
-    ``rows(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi)`` integrates rows
-    ``lo..hi`` (see :func:`_integrate_rows`; ``method`` a value of :data:`INTEGRATORS`,
-    ``L`` = :data:`NO_LOADS` and ``APP`` = :data:`NO_APPLIED` without loads);
-    ``parallel(..., APP, n_chunks)`` splits all rows into ``n_chunks`` blocks on numba threads.
-    """
-    py = getattr(accel, "py_func", accel)
-    name = f"integrate_{py.__module__.rsplit('.', 1)[-1].lstrip('_')}_{py.__name__}"
-    source = py.__code__.co_filename
-    rows = _specialize(_integrate_rows, name, False, source, ACCEL=accel, ALLOC=alloc,
-                       LOAD_FORCES=load_forces)
-    par = _specialize(_integrate_parallel, name + "_parallel", True, source, ROWS=rows)
-    return rows, par

@@ -4,8 +4,9 @@
 
 A model subclasses :class:`LagrangianModel` and supplies batched kernels on flattened
 ``(B, n)`` arrays: :meth:`~LagrangianModel._compute` (the terms), :meth:`~LagrangianModel._forward`
-(the accelerations) and the integrator, either compiled (``_integrators``, made by
-:func:`octarm_gym.model.integrator.make_integrator`, with its ``_integrator_args``) or its own
+(the accelerations) and the integrator, either compiled (``_integrators``, a kernel module's
+``integrate_rows`` and ``integrate_parallel`` from the templates of
+:mod:`octarm_gym.model.integrator`, with its ``_integrator_args``) or its own
 :meth:`~LagrangianModel._integrate`. This class gives every model the same methods, the same
 ``(..., n)`` batching and broadcasting, and the same integrator names and status codes; one
 float64 state ``(n,)`` skips the batching (:meth:`~LagrangianModel._forward_state`), as do the
