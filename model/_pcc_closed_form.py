@@ -31,7 +31,7 @@ import numpy as np
 from numba import njit, prange
 
 from octarm_gym.model._pcc_kernels import section_loads
-from octarm_gym.model.integrator import in_chunks, row_loop, with_workspace
+from octarm_gym.model.integrator import in_chunks, row_loop
 
 # packed per-section parameters, one row per section (see :func:`pack_params`)
 P_MASS, P_ROT, P_KE, P_KB, P_S0, P_DS, P_DK, P_GX, P_GZ = range(9)
@@ -440,6 +440,15 @@ def accel(q, qd, tau, pk, ws, qdd) -> bool:
     return _ldl6(M, h, qdd) if q.shape[0] == 6 else ldl_solve(M, h, W, qdd)
 
 
+@njit(cache=True, _nrt=False)
+def integrate_rows(Q, QD, TAU, L, pk, dt, n_steps, method, status, APP, lo, hi, ws, X) -> None:
+    """RK4 / semi-implicit Euler of the closed-form kernel: rows ``lo..hi`` advanced in place by
+    :func:`~octarm_gym.model.integrator.row_loop` with :func:`accel` (``ws`` from
+    :func:`workspace`, ``X`` from :func:`~octarm_gym.model.integrator.loop_workspace`)."""
+    row_loop(accel, section_loads, Q, QD, TAU, L, pk, dt, n_steps, method, status, APP, lo, hi,
+             ws, X)
+
+
 @njit(cache=True)
 def forward_dynamics_one(q: np.ndarray, qd: np.ndarray, tau: np.ndarray,
                          pk: np.ndarray) -> np.ndarray:
@@ -509,25 +518,11 @@ def inverse_dynamics_batch(Q, QD, QDD, pk, TAU) -> None:
         _inverse(Q[b], QD[b], QDD[b], pk, M, h, J, TAU[b])
 
 
-# the closed-form kernel's integrator, RK4 / semi-implicit Euler (the templates of
-# octarm_gym.model.integrator)
-@njit(cache=True, _nrt=False)
-def _integrate_kernel(Q, QD, TAU, L, pk, dt, n_steps, method, status, APP, lo, hi, ws, X) -> None:
-    row_loop(accel, section_loads, Q, QD, TAU, L, pk, dt, n_steps, method, status, APP, lo, hi,
-             ws, X)
-
-
-@njit(cache=True)
-def integrate_rows(Q, QD, TAU, L, pk, dt, n_steps, method, status, APP, lo, hi) -> None:
-    """Rows ``lo..hi`` advanced in place (:func:`~octarm_gym.model.integrator.row_loop`)."""
-    with_workspace(_integrate_kernel, workspace, Q, QD, TAU, L, pk, dt, n_steps, method,
-                   status, APP, lo, hi)
-
-
 @njit(cache=True, parallel=True)
 def integrate_parallel(Q, QD, TAU, L, pk, dt, n_steps, method, status, APP, n_chunks) -> None:
     """:func:`integrate_rows` over ``n_chunks`` row blocks on numba threads."""
-    in_chunks(integrate_rows, Q, QD, TAU, L, pk, dt, n_steps, method, status, APP, n_chunks)
+    in_chunks(integrate_rows, workspace, Q, QD, TAU, L, pk, dt, n_steps, method, status, APP,
+              n_chunks)
 
 
 @njit(cache=True)

@@ -21,8 +21,7 @@ import math
 import numpy as np
 from numba import njit
 
-from octarm_gym.model.integrator import (  # noqa: F401 - the status codes, re-exported
-    STATUS_DEGENERATE, STATUS_NONFINITE, STATUS_OK, in_chunks, row_loop, with_workspace)
+from octarm_gym.model.integrator import STATUS_DEGENERATE, STATUS_NONFINITE, STATUS_OK, in_chunks, row_loop  # noqa: F401 - the status codes, re-exported
 
 _SERIES_BRANCH = 0.5
 _NT = 9  # series terms: truncation error < 1e-18 at |a| < 0.5
@@ -461,6 +460,15 @@ def accel_state(q, qd, tau, args, ws, qdd) -> bool:
                   qdd)
 
 
+@njit(cache=True, _nrt=False)
+def integrate_rows(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi, ws, X) -> None:
+    """RK4 / semi-implicit Euler of the reference kernel: rows ``lo..hi`` advanced in place by
+    :func:`~octarm_gym.model.integrator.row_loop` with :func:`accel_state` (``ws`` from
+    :func:`workspace`, ``X`` from :func:`~octarm_gym.model.integrator.loop_workspace`)."""
+    row_loop(accel_state, section_loads, Q, QD, TAU, L, args, dt, n_steps, method, status, APP,
+             lo, hi, ws, X)
+
+
 @njit(cache=True, inline="always")
 def section_loads(q, tau, loads, out) -> None:
     """``out = tau`` plus the generalized forces of per-section loads ``(n, 2)``: an axial
@@ -474,22 +482,8 @@ def section_loads(q, tau, loads, out) -> None:
         out[2 * i + 1] = tau[2 * i + 1] + q[2 * i] * m
 
 
-# the reference kernel's integrator, RK4 / semi-implicit Euler (the templates of
-# octarm_gym.model.integrator)
-@njit(cache=True, _nrt=False)
-def _integrate_kernel(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi, ws, X) -> None:
-    row_loop(accel_state, section_loads, Q, QD, TAU, L, args, dt, n_steps, method, status, APP,
-             lo, hi, ws, X)
-
-
-@njit(cache=True)
-def integrate_rows(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi) -> None:
-    """Rows ``lo..hi`` advanced in place (:func:`~octarm_gym.model.integrator.row_loop`)."""
-    with_workspace(_integrate_kernel, workspace, Q, QD, TAU, L, args, dt, n_steps, method,
-                   status, APP, lo, hi)
-
-
 @njit(cache=True, parallel=True)
 def integrate_parallel(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, n_chunks) -> None:
     """:func:`integrate_rows` over ``n_chunks`` row blocks on numba threads."""
-    in_chunks(integrate_rows, Q, QD, TAU, L, args, dt, n_steps, method, status, APP, n_chunks)
+    in_chunks(integrate_rows, workspace, Q, QD, TAU, L, args, dt, n_steps, method, status, APP,
+              n_chunks)

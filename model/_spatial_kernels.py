@@ -30,7 +30,7 @@ import numpy as np
 from numba import njit
 
 from octarm_gym.model._pcc_kernels import cholesky_solve
-from octarm_gym.model.integrator import in_chunks, no_load_forces, row_loop, with_workspace
+from octarm_gym.model.integrator import in_chunks, no_load_forces, row_loop
 
 _STUMPFF_BRANCH = 4.0   # x = a^2 below: series for c5, c6 and the downward recursion
 _STUMPFF_TERMS = 11     # truncation error < 1e-19 at x < 4
@@ -496,6 +496,15 @@ def accel(q, qd, tau, args, ws, qdd) -> bool:
     return cholesky_solve(M, rhs, L, qdd)
 
 
+@njit(cache=True, _nrt=False)
+def integrate_rows(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi, ws, X) -> None:
+    """RK4 / semi-implicit Euler of the spatial model: rows ``lo..hi`` advanced in place by
+    :func:`~octarm_gym.model.integrator.row_loop` with :func:`accel` (``ws`` from
+    :func:`workspace`, ``X`` from :func:`~octarm_gym.model.integrator.loop_workspace`)."""
+    row_loop(accel, no_load_forces, Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi,
+             ws, X)
+
+
 @njit(cache=True)
 def forward_dynamics_batch(Q, QD, TAU, args, QDD) -> None:
     """Batched forward dynamics (``args`` as :func:`accel`); rows whose ``M`` is not PD get
@@ -558,22 +567,8 @@ def workspace(ndof: int):
     return alloc(ndof // 3)
 
 
-# the spatial model's integrator, RK4 / semi-implicit Euler (the templates of
-# octarm_gym.model.integrator)
-@njit(cache=True, _nrt=False)
-def _integrate_kernel(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi, ws, X) -> None:
-    row_loop(accel, no_load_forces, Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi,
-             ws, X)
-
-
-@njit(cache=True)
-def integrate_rows(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi) -> None:
-    """Rows ``lo..hi`` advanced in place (:func:`~octarm_gym.model.integrator.row_loop`)."""
-    with_workspace(_integrate_kernel, workspace, Q, QD, TAU, L, args, dt, n_steps, method,
-                   status, APP, lo, hi)
-
-
 @njit(cache=True, parallel=True)
 def integrate_parallel(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, n_chunks) -> None:
     """:func:`integrate_rows` over ``n_chunks`` row blocks on numba threads."""
-    in_chunks(integrate_rows, Q, QD, TAU, L, args, dt, n_steps, method, status, APP, n_chunks)
+    in_chunks(integrate_rows, workspace, Q, QD, TAU, L, args, dt, n_steps, method, status, APP,
+              n_chunks)

@@ -19,8 +19,13 @@ import numpy as np
 
 from octarm_gym.model import _pcc_closed_form as CF
 from octarm_gym.model import _pcc_kernels as K
-from octarm_gym.model.integrator import (INTEGRATORS, STATUS_DEGENERATE, STATUS_NONFINITE,
-                                         STATUS_OK, STATUS_REASONS)
+from octarm_gym.model.integrator import (
+    INTEGRATORS,
+    STATUS_DEGENERATE,
+    STATUS_NONFINITE,
+    STATUS_OK,
+    STATUS_REASONS,
+)
 from octarm_gym.model.lagrangian import DynamicsTerms, LagrangianModel, is_state
 from octarm_gym.model.params import PlanarParams, default_params
 
@@ -60,7 +65,7 @@ class PlanarPCC(LagrangianModel):
         self._pk = CF.pack_params(p.mass, p.radius, p.ke, p.kb, p.s0, p.damping_s, p.damping_k,
                                   p.gravity)
         if self.n_nodes is None:
-            self._integrators = (CF.integrate_rows, CF.integrate_parallel)
+            self._integrators = (CF.integrate_rows, CF.integrate_parallel, CF.workspace)
             self._integrator_args = self._pk
             self._parallel_min_step_work = _PARALLEL_MIN_STEP_WORK
         else:
@@ -68,7 +73,7 @@ class PlanarPCC(LagrangianModel):
             self._args = (np.ascontiguousarray(p.mass), np.ascontiguousarray(p.radius ** 2 / 4.0),
                           np.ascontiguousarray(p.gravity), np.ascontiguousarray(p.ke),
                           np.ascontiguousarray(p.kb), np.ascontiguousarray(p.s0))
-            self._integrators = (K.integrate_rows, K.integrate_parallel)
+            self._integrators = (K.integrate_rows, K.integrate_parallel, K.workspace)
             self._integrator_args = self._args + (self._damping, self._nodes, self._weights)
 
     @property

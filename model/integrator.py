@@ -1,30 +1,27 @@
 """The one fixed-step integrator of every arm model: classical RK4 and semi-implicit Euler.
 
 The row loop (:func:`row_loop`) is written once and takes the model's acceleration function;
-each compiled kernel module defines its integrator from it as three module-level functions
-(numba caches them keyed on that module's file, like every kernel of the package)::
+each compiled kernel module makes its integrator of it with two module-level functions (numba
+caches them keyed on that module's file, like every kernel of the package)::
 
     @njit(cache=True, _nrt=False)
-    def _integrate_kernel(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi, ws, X):
+    def integrate_rows(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi, ws, X):
         row_loop(accel, load_forces, Q, QD, TAU, L, args, dt, n_steps, method, status, APP,
                  lo, hi, ws, X)
 
-    @njit(cache=True)
-    def integrate_rows(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi):
-        with_workspace(_integrate_kernel, workspace, Q, QD, TAU, L, args, dt, n_steps, method,
-                       status, APP, lo, hi)
-
     @njit(cache=True, parallel=True)
     def integrate_parallel(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, n_chunks):
-        in_chunks(integrate_rows, Q, QD, TAU, L, args, dt, n_steps, method, status, APP, n_chunks)
+        in_chunks(integrate_rows, workspace, Q, QD, TAU, L, args, dt, n_steps, method, status,
+                  APP, n_chunks)
 
-The three templates are inlined there (``inline="always"``), and so is an acceleration
-function declared ``inline="always"``: the row loop is one compiled function per model, as
-fast as a hand-written one. The kernel is compiled without numba's reference counting
-(``_nrt=False``; it allocates nothing, :func:`with_workspace` does): the arrays that the
-inlined functions name would otherwise cost an atomic increment and decrement each, at every
-stage (40 % of a planar step). An edit of this file reaches a cached kernel only when that
-kernel's own module changes or its cache is cleared (numba's cache follows one file).
+with ``ws = workspace(ndof)`` the acceleration's workspace and ``X = loop_workspace(ndof)``.
+The templates are inlined there (``inline="always"``), and so is an acceleration function
+declared ``inline="always"``: the row loop is one compiled function per model, as fast as a
+hand-written one. It is compiled without numba's reference counting (``_nrt=False``; it
+allocates nothing): the arrays that the inlined functions name would otherwise cost an atomic
+increment and decrement each, at every stage (40 % of a planar step). An edit of this file
+reaches a cached integrator only when its kernel module changes or its cache is cleared
+(numba's cache follows one file).
 
 The stage arithmetic (:func:`rk4_weights`, :func:`rk4_element`, :func:`rk4_end`,
 :func:`euler_element`, one coordinate each) and the status rule (:func:`commit`) are the same
@@ -181,24 +178,22 @@ def row_loop(accel, load_forces, Q, QD, TAU, L, args, dt, n_steps, method, statu
                 APP[b, r] /= n_steps
 
 
-@njit(inline="always")
-def with_workspace(kernel, alloc, Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo,
-                   hi) -> None:
-    """``kernel`` (a compiled :func:`row_loop`) on rows ``lo..hi`` with the workspaces it needs:
-    ``alloc(ndof)`` for the acceleration and the loop's ``(6, ndof)``."""
-    ndof = Q.shape[1]
-    kernel(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi, alloc(ndof),
-           np.empty((6, ndof)))
+@njit(cache=True)
+def loop_workspace(ndof: int) -> np.ndarray:
+    """The ``(6, ndof)`` workspace ``X`` of :func:`row_loop`."""
+    return np.empty((6, ndof))
 
 
 @njit(inline="always")
-def in_chunks(rows, Q, QD, TAU, L, args, dt, n_steps, method, status, APP, n_chunks) -> None:
-    """``rows`` (the integrator of :func:`with_workspace`) over ``n_chunks`` contiguous row
-    blocks on numba threads (inside a ``parallel=True`` function)."""
-    B = Q.shape[0]
+def in_chunks(rows, alloc, Q, QD, TAU, L, args, dt, n_steps, method, status, APP, n_chunks
+              ) -> None:
+    """``rows`` (a compiled :func:`row_loop`) over ``n_chunks`` contiguous row blocks on numba
+    threads (inside a ``parallel=True`` function), each with its workspaces ``alloc(ndof)``
+    and :func:`loop_workspace`."""
+    B, ndof = Q.shape
     for c in prange(n_chunks):
         rows(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, c * B // n_chunks,
-             (c + 1) * B // n_chunks)
+             (c + 1) * B // n_chunks, alloc(ndof), loop_workspace(ndof))
 
 
 @njit(cache=True, inline="always")

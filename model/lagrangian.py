@@ -23,7 +23,7 @@ import numba
 import numpy as np
 
 from octarm_gym.model.batching import broadcast_batch
-from octarm_gym.model.integrator import INTEGRATORS, NO_APPLIED, NO_LOADS
+from octarm_gym.model.integrator import INTEGRATORS, NO_APPLIED, NO_LOADS, loop_workspace
 
 _F64 = np.dtype(np.float64)
 
@@ -71,8 +71,9 @@ class LagrangianModel:
 
     n_dof: int
     _damping: np.ndarray
-    # the compiled (rows, parallel) integrator and its model arguments, or None
-    _integrators: tuple[Callable, Callable] | None = None
+    # a kernel module's compiled integrator (integrate_rows, integrate_parallel, workspace)
+    # and its model arguments, or None
+    _integrators: tuple[Callable, Callable, Callable] | None = None
     _integrator_args: object = None
     # rows x steps from which a batch is integrated on all numba threads (None: never)
     _parallel_min_step_work: int | None = None
@@ -105,7 +106,7 @@ class LagrangianModel:
                    status: np.ndarray) -> None:
         """Advance ``Q, QD`` in place with the compiled integrator (per-step loads ``L``, their
         mean applied force into ``APP``); flag failing rows in ``status``, never raise."""
-        rows, parallel = self._integrators
+        rows, parallel, _ = self._integrators
         B = Q.shape[0]
         work = self._parallel_min_step_work
         threads = numba.get_num_threads()
@@ -113,7 +114,16 @@ class LagrangianModel:
             parallel(Q, QD, TAU, L, self._integrator_args, dt, n_steps, method, status, APP,
                      min(B, threads))
         else:
-            rows(Q, QD, TAU, L, self._integrator_args, dt, n_steps, method, status, APP, 0, B)
+            rows(Q, QD, TAU, L, self._integrator_args, dt, n_steps, method, status, APP, 0, B,
+                 *self._row_workspace())
+
+    def _row_workspace(self) -> tuple[object, np.ndarray]:
+        """The workspaces ``(ws, X)`` of the serial integrator, made once per model (a compiled
+        call holds the GIL to its end, so a model never runs two at a time)."""
+        ws = self.__dict__.get("_ws")
+        if ws is None:
+            ws = self._ws = (self._integrators[2](self.n_dof), loop_workspace(self.n_dof))
+        return ws
 
     # ------------------------------------------------------------------ terms
     def _terms(self, q: np.ndarray, qd: np.ndarray | None = None, want_c: bool = False) -> Terms:

@@ -100,7 +100,7 @@ class SpatialPCC(LagrangianModel):
         self._args = (np.ascontiguousarray(p.mass), np.ascontiguousarray(p.radius ** 2 / 4.0),
                       np.ascontiguousarray(g), np.ascontiguousarray(p.ke),
                       np.ascontiguousarray(p.kb), np.ascontiguousarray(p.s0))
-        self._integrators = (S.integrate_rows, S.integrate_parallel)
+        self._integrators = (S.integrate_rows, S.integrate_parallel, S.workspace)
         self._integrator_args = self._args + (self._damping, self._nodes, self._weights)
         self._n = n
 

@@ -119,7 +119,7 @@ def test_fast_paths_and_parallel_batches_are_bitwise_the_batch_kernel(arm, param
     loads = rng.normal(size=(len(Q), 20, 3, 2))
     serial = [Q.copy(), QD.copy(), np.zeros(len(Q), np.int64), np.empty_like(Q)]
     CF.integrate_rows(serial[0], serial[1], TAU, loads, arm._pk, 1e-3, 20, 0, serial[2],
-                      serial[3], 0, len(Q))
+                      serial[3], 0, len(Q), CF.workspace(6), np.empty((6, 6)))
     parallel = [Q.copy(), QD.copy(), np.zeros(len(Q), np.int64), np.empty_like(Q)]
     CF.integrate_parallel(parallel[0], parallel[1], TAU, loads, arm._pk, 1e-3, 20, 0,
                           parallel[2], parallel[3], 2)

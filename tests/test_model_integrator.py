@@ -20,7 +20,7 @@ from octarm_gym.model.integrator import NO_APPLIED, NO_LOADS
 
 @pytest.mark.parametrize("module", [CF, K, S], ids=lambda m: m.__name__.rsplit(".", 1)[-1])
 def test_each_integrator_is_module_level_code_of_its_kernel_module(module):
-    for name in ("_integrate_kernel", "integrate_rows", "integrate_parallel"):
+    for name in ("integrate_rows", "integrate_parallel"):
         fn = getattr(module, name).py_func
         assert (fn.__module__, fn.__qualname__) == (module.__name__, name)
         # numba's cache locates and stamps a function by this file
@@ -41,7 +41,7 @@ def test_the_planar_row_loop_has_no_reference_counting():
     """Compiled afresh (no cache): the closed-form row loop, with the acceleration and the stage
     arithmetic inlined, does not touch a reference count (the inlined functions' arrays would
     otherwise cost an atomic increment and decrement each, at every stage)."""
-    kernel = CF._integrate_kernel
+    kernel = CF.integrate_rows
     options = {k: v for k, v in kernel.targetoptions.items() if k != "nopython"}
     fresh = numba.njit(**options)(kernel.py_func)
     arm = PlanarPCC()
@@ -52,6 +52,6 @@ def test_the_planar_row_loop_has_no_reference_counting():
     fresh(Q, Z.copy(), Z, NO_LOADS, arm._pk, 1e-3, 2, 0, status, NO_APPLIED, 0, B,
           CF.workspace(n), np.empty((6, n)))
     assert not status.any() and np.isfinite(Q).all()
-    body = _own_body(fresh.inspect_llvm(fresh.signatures[0]), "_integrate_kernel")
+    body = _own_body(fresh.inspect_llvm(fresh.signatures[0]), "integrate_rows")
     assert "call" in body and "sweep" in body  # the body of the loop, with its model call
     assert "NRT_incref" not in body and "NRT_decref" not in body
