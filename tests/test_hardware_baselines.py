@@ -13,8 +13,10 @@ from octarm_gym.envs.tasks import BY_ID, RIG_IDS
 from octarm_gym.hardware.runner import run_policy
 
 SECONDS = 10.0
+# mpc does not model the regulators' pressure lag: it trips a hard limit within 0.5 s on the rig
+# (README "Baselines"); it is ranked there, not deployed
 CASES = [(tid, name) for tid in RIG_IDS for name in BASELINES
-         if BY_ID[tid].family in baseline_tasks(name)]
+         if BY_ID[tid].family in baseline_tasks(name) and name != "mpc"]
 FIXED = {"random": {"seed": 0}}  # the draws of an unseeded default, made repeatable
 
 
@@ -37,10 +39,18 @@ def test_the_rig_defaults_apply_under_the_users_set():
     from octarm_gym.hardware.calibration import load_calibration
 
     cal = load_calibration()
-    assert cal.policy_overrides("sliding_mode_boundary_layer") == {"boundary_layer_factor": 3.0}
+    smc = cal.policy_overrides("sliding_mode_boundary_layer")
+    assert smc["boundary_layer_factor"] == 3.0 and smc["stiffness_feedback"][0] > 0
     assert cal.policy_overrides("sliding_mode_boundary_layer", {"boundary_layer_factor": 2}) \
-        == {"boundary_layer_factor": 2}
-    assert cal.policy_overrides("computed_torque_pd") == {}
+        == {**smc, "boundary_layer_factor": 2}
+    pd = cal.policy_overrides("computed_torque_pd")
+    # the PD's rig default is computed_torque_pid's plant-error feedback
+    from octarm_gym.baselines.registry import baseline_config
+
+    pid = baseline_config("computed_torque_pid")
+    assert pd == {k: pid[k] for k in ("stiffness_feedback", "integral_gain", "integral_limit")}
+    assert cal.policy_overrides("computed_torque_pd", {"integral_gain": 0.0})["integral_gain"] \
+        == 0.0
     assert cal.policy_overrides("random") == {"amplitude": 0.02}
     assert cal.policy_overrides("resolved_rate_self_motion") == {"kp": 200.0, "kv": 28.0}
 

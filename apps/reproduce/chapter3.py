@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import NonNegativeInt, PositiveFloat, PositiveInt
+from pydantic import PositiveFloat
 
 from octarm_gym.apps.reproduce.common import (
     PLANAR_DOF_LABELS,
@@ -43,6 +43,7 @@ from octarm_gym.apps.reproduce.common import (
     plot_dof_grid,
     save_figure,
 )
+from octarm_gym.apps.reproduce.study import StudyBase
 from octarm_gym.envs.config import MODELS
 from octarm_gym.evaluation.rollout import Rollout, rollout
 from octarm_gym.schema import Schema, load
@@ -89,12 +90,9 @@ class Controller(Schema):
     overrides: dict[str, Any] = {}
 
 
-class Study(Schema):
+class Study(StudyBase):
     """``configs/reproduce/chapter3.yaml`` (the file's comments say what each key is)."""
 
-    env_id: str
-    control_hz: PositiveInt
-    seed: NonNegativeInt
     final_window: PositiveFloat
     mismatch_plant_scale: dict[str, PositiveFloat]
     scenarios: dict[str, Scenario]

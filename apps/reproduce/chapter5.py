@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import NonNegativeInt, PositiveFloat, PositiveInt, ValidationInfo, field_validator
+from pydantic import PositiveFloat, ValidationInfo, field_validator
 
 from octarm_gym.apps.reproduce.common import (
     PLANAR_FORCE_UNITS,
@@ -38,6 +38,7 @@ from octarm_gym.apps.reproduce.common import (
     plot_dof_grid,
     save_figure,
 )
+from octarm_gym.apps.reproduce.study import StudyBase
 from octarm_gym.evaluation.rollout import Rollout, rollout
 from octarm_gym.schema import Schema, load
 
@@ -60,13 +61,10 @@ class Run(Schema):
     quick_seconds: PositiveFloat
 
 
-class Study(Schema):
+class Study(StudyBase):
     """``configs/reproduce/chapter5.yaml`` (the file's comments say what each key is)."""
 
-    env_id: str
     trajectory: str
-    control_hz: PositiveInt
-    seed: NonNegativeInt
     baseline: str
     final_window: PositiveFloat
     runs: dict[str, Run]
