@@ -5,7 +5,7 @@
 place, with no Python per physics step and no validation per call:
 
 * torque actuation: :meth:`PlanarPCC.step` under the held generalized forces, the same
-  kernel call (:func:`octarm_gym.model._pcc_closed_form.integrate_batch`) on all rows, or one
+  kernel call (:func:`octarm_gym.model._pcc_closed_form.integrate_rows`) on all rows, or one
   call per row when every row has its own plant (the per-episode mismatch);
 * pneumatic actuation: the arithmetic of :meth:`PneumaticActuation.substeps` driving
   :meth:`PlanarPCC.step` one physics step at a time (:mod:`octarm_gym.model.actuation`),
@@ -32,9 +32,10 @@ from numba import njit, prange
 
 from octarm_gym.model import _pcc_closed_form as CF
 from octarm_gym.model import _pcc_kernels as K
-from octarm_gym.model import actuation
+from octarm_gym.model import actuation, integrator
 from octarm_gym.model.actuation import COS_PSI, PneumaticActuation
 from octarm_gym.model.dynamics import PlanarPCC
+from octarm_gym.model.integrator import loop_workspace
 
 # rows x physics steps from which the period runs on all numba threads (as PlanarPCC.step)
 _PARALLEL_MIN_WORK = 2000
@@ -108,6 +109,7 @@ def _pneumatic_rows(Q, QD, P, TAU, active, pks, plant_of_row, ac, gain, lag, dt,
     tau = np.empty((nq, ndof))
     no_loads = np.empty((0, 0, 0, 2))
     no_app = np.empty((0, 0))
+    ws, X = CF.workspace(ndof), loop_workspace(ndof)
     shared = pks.shape[0] == 1
     for r in range(nq):
         b = lo + r
@@ -148,13 +150,14 @@ def _pneumatic_rows(Q, QD, P, TAU, active, pks, plant_of_row, ac, gain, lag, dt,
             for c in range(ndof):
                 APP[b, c] += tau[r, c]
         if shared:
-            CF.integrate_batch(Q[lo:hi], QD[lo:hi], tau, no_loads, pks[0], dt, 1, 0,
-                               status[lo:hi], no_app)
+            CF.integrate_rows(Q[lo:hi], QD[lo:hi], tau, no_loads, pks[0], dt, 1, 0,
+                              status[lo:hi], no_app, 0, nq, ws, X)
         else:
             for r in range(nq):
                 b = lo + r
-                CF.integrate_batch(Q[b:b + 1], QD[b:b + 1], tau[r:r + 1], no_loads,
-                                   pks[plant_of_row[b]], dt, 1, 0, status[b:b + 1], no_app)
+                CF.integrate_rows(Q[b:b + 1], QD[b:b + 1], tau[r:r + 1], no_loads,
+                                  pks[plant_of_row[b]], dt, 1, 0, status[b:b + 1], no_app, 0, 1,
+                                  ws, X)
     for r in range(nq):
         b = lo + r
         if not active[b]:
@@ -181,19 +184,21 @@ def _pneumatic_parallel(Q, QD, P, TAU, active, pks, plant_of_row, ac, gain, lag,
 
 @njit(cache=True)
 def _torque_rows(Q, QD, TAU, active, pks, plant_of_row, dt, n_steps, status, lo, hi) -> None:
-    """Rows ``lo..hi`` of the torque period: :func:`CF.integrate_batch` under ``TAU``."""
+    """Rows ``lo..hi`` of the torque period: :func:`CF.integrate_rows` under ``TAU``."""
     no_loads = np.empty((0, 0, 0, 2))
     no_app = np.empty((0, 0))
+    ws, X = CF.workspace(Q.shape[1]), loop_workspace(Q.shape[1])
     for b in range(lo, hi):
         status[b] = 0 if active[b] else _INACTIVE
     if pks.shape[0] == 1:
-        CF.integrate_batch(Q[lo:hi], QD[lo:hi], TAU[lo:hi], no_loads, pks[0], dt, n_steps, 0,
-                           status[lo:hi], no_app)
+        CF.integrate_rows(Q[lo:hi], QD[lo:hi], TAU[lo:hi], no_loads, pks[0], dt, n_steps, 0,
+                          status[lo:hi], no_app, 0, hi - lo, ws, X)
     else:
         for b in range(lo, hi):
             if active[b]:
-                CF.integrate_batch(Q[b:b + 1], QD[b:b + 1], TAU[b:b + 1], no_loads,
-                                   pks[plant_of_row[b]], dt, n_steps, 0, status[b:b + 1], no_app)
+                CF.integrate_rows(Q[b:b + 1], QD[b:b + 1], TAU[b:b + 1], no_loads,
+                                  pks[plant_of_row[b]], dt, n_steps, 0, status[b:b + 1], no_app,
+                                  0, 1, ws, X)
     for b in range(lo, hi):
         if not active[b]:
             status[b] = 0
@@ -215,9 +220,10 @@ def _torque_parallel(Q, QD, TAU, active, pks, plant_of_row, dt, n_steps, status,
 
 def dependency_stamp() -> tuple[tuple[float, int], ...]:
     """``(mtime, size)`` of the source files the kernels of this module compile in: the
-    closed-form kernel they call and the modules whose constants they read."""
+    closed-form kernel they call, the integrator templates it inlines and the modules whose
+    constants they read."""
     return tuple((st.st_mtime, st.st_size) for st in
-                 (os.stat(m.__file__) for m in (CF, K, actuation)))
+                 (os.stat(m.__file__) for m in (CF, K, integrator, actuation)))
 
 
 def _stale_with_dependencies() -> None:
