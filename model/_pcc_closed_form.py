@@ -442,11 +442,9 @@ def accel(q, qd, tau, pk, ws, qdd) -> bool:
 
 @njit(cache=True, _nrt=False)
 def integrate_rows(Q, QD, TAU, L, pk, dt, n_steps, method, status, APP, lo, hi, ws, X) -> None:
-    """RK4 / semi-implicit Euler of the closed-form kernel: rows ``lo..hi`` advanced in place by
-    :func:`~octarm_gym.model.integrator.row_loop` with :func:`accel` (``ws`` from
-    :func:`workspace`, ``X`` from :func:`~octarm_gym.model.integrator.loop_workspace`)."""
-    row_loop(accel, section_loads, Q, QD, TAU, L, pk, dt, n_steps, method, status, APP, lo, hi,
-             ws, X)
+    """RK4 / semi-implicit Euler of the closed-form kernel on rows ``lo..hi``: the ``row_loop`` of
+    :mod:`octarm_gym.model.integrator` with :func:`accel` (``ws``: :func:`workspace`)."""
+    row_loop(accel, section_loads, Q, QD, TAU, L, pk, dt, n_steps, method, status, APP, lo, hi, ws, X)
 
 
 @njit(cache=True)

@@ -462,11 +462,9 @@ def accel_state(q, qd, tau, args, ws, qdd) -> bool:
 
 @njit(cache=True, _nrt=False)
 def integrate_rows(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi, ws, X) -> None:
-    """RK4 / semi-implicit Euler of the reference kernel: rows ``lo..hi`` advanced in place by
-    :func:`~octarm_gym.model.integrator.row_loop` with :func:`accel_state` (``ws`` from
-    :func:`workspace`, ``X`` from :func:`~octarm_gym.model.integrator.loop_workspace`)."""
-    row_loop(accel_state, section_loads, Q, QD, TAU, L, args, dt, n_steps, method, status, APP,
-             lo, hi, ws, X)
+    """RK4 / semi-implicit Euler of the reference kernel on rows ``lo..hi``: the ``row_loop`` of
+    :mod:`octarm_gym.model.integrator` with :func:`accel_state` (``ws``: :func:`workspace`)."""
+    row_loop(accel_state, section_loads, Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi, ws, X)
 
 
 @njit(cache=True, inline="always")
