@@ -21,12 +21,15 @@ convert exactly to and from the thesis's ``q = [s1, k1, phi1, ...]`` (thesis (3.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
+from octarm_gym.model import _spatial_closed_form as CF
 from octarm_gym.model import _spatial_kernels as S
 from octarm_gym.model.batching import broadcast_batch
-from octarm_gym.model.dynamics import gauss_legendre_unit
-from octarm_gym.model.lagrangian import LagrangianModel
+from octarm_gym.model.dynamics import (_PARALLEL_MIN_FD_ROWS, _PARALLEL_MIN_STEP_WORK,
+                                       gauss_legendre_unit)
+from octarm_gym.model.lagrangian import LagrangianModel, is_state
 from octarm_gym.model.params import PlanarParams, default_params
 from octarm_gym.model.spatial_kinematics import from_curvature_vector, to_curvature_vector
 
@@ -78,11 +81,13 @@ class SpatialPCC(LagrangianModel):
         gravity: the gravity vector ``(gX, gY, gZ)`` [m/s^2] in the base frame (base tangent
             +Z). Default: the planar ``params.gravity = (gX, gZ)`` embedded as ``(gX, 0, gZ)``,
             so a planar parameter set gives the same arm in the X-Z plane.
-        n_nodes: Gauss-Legendre nodes per section for the mass integrals.
+        n_nodes: None (default) for the closed-form section integrals
+            (``model/_spatial_closed_form.py``; agree with a 30-node quadrature to 1e-12), or
+            the Gauss-Legendre nodes per section of the reference kernel.
     """
 
     def __init__(self, params: PlanarParams | None = None, gravity: np.ndarray | None = None,
-                 n_nodes: int = 8) -> None:
+                 n_nodes: int | None = None) -> None:
         self.params = params if params is not None else default_params()
         p = self.params
         if gravity is None:
@@ -93,15 +98,22 @@ class SpatialPCC(LagrangianModel):
                 raise ValueError(f"gravity must be a finite 3-vector (gX, gY, gZ), got {gravity!r}")
         self.gravity_vector = g.copy()
         self.gravity_vector.setflags(write=False)
-        self.n_nodes = int(n_nodes)
-        self._nodes, self._weights = gauss_legendre_unit(self.n_nodes)
+        self.n_nodes = None if n_nodes is None else int(n_nodes)
+        self._pk = CF.pack_params(p.mass, p.radius, p.ke, p.kb, p.s0, p.damping_s, p.damping_k, g)
+        if self.n_nodes is not None:
+            self._nodes, self._weights = gauss_legendre_unit(self.n_nodes)
         n = p.n_sections
         self._damping = np.ascontiguousarray(_interleave(p.damping_s, p.damping_k, p.damping_k))
         self._args = (np.ascontiguousarray(p.mass), np.ascontiguousarray(p.radius ** 2 / 4.0),
                       np.ascontiguousarray(g), np.ascontiguousarray(p.ke),
                       np.ascontiguousarray(p.kb), np.ascontiguousarray(p.s0))
-        self._integrators = (S.integrate_rows, S.integrate_parallel, S.workspace)
-        self._integrator_args = self._args + (self._damping, self._nodes, self._weights)
+        if self.n_nodes is None:
+            self._integrators = (CF.integrate_rows, CF.integrate_parallel, CF.workspace)
+            self._integrator_args = self._pk
+            self._parallel_min_step_work = _PARALLEL_MIN_STEP_WORK
+        else:
+            self._integrators = (S.integrate_rows, S.integrate_parallel, S.workspace)
+            self._integrator_args = self._args + (self._damping, self._nodes, self._weights)
         self._n = n
 
     @property
@@ -141,17 +153,35 @@ class SpatialPCC(LagrangianModel):
                "B": np.empty((B, n)), "E": np.empty((B, n)), "V_gravity": np.empty(B),
                "V_elastic": np.empty(B)}
         mass, inertia, g, ke, kb, s0 = self._args
-        S.terms_batch(Q, QD, mass, inertia, g, ke, kb, s0, self._nodes, self._weights,
-                      bool(want_c), out["M"], out["h"], out["C"], out["G"], out["B"], out["E"],
-                      out["V_gravity"], out["V_elastic"])
-        out["h"] += out["B"] + out["E"] + QD * self._damping
+        if self.n_nodes is None:
+            CF.terms_batch(Q, QD, self._pk, bool(want_c), out["M"], out["h"], out["C"], out["G"],
+                           out["B"], out["E"], out["V_gravity"], out["V_elastic"])
+        else:
+            S.terms_batch(Q, QD, mass, inertia, g, ke, kb, s0, self._nodes, self._weights,
+                          bool(want_c), out["M"], out["h"], out["C"], out["G"], out["B"],
+                          out["E"], out["V_gravity"], out["V_elastic"])
+            out["h"] += out["B"] + out["E"] + QD * self._damping
         if not want_c:
             del out["C"]
         return out
 
+    def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """As :meth:`LagrangianModel.forward_dynamics`; one float64 state ``(3n,)`` of the
+        closed-form kernel is one compiled call. NaN rows where ``M`` is not positive definite
+        (e.g. ``s <= 0``)."""
+        n = self.n_dof
+        if self.n_nodes is None and is_state(q, n) and is_state(qd, n) and is_state(tau, n):
+            return CF.forward_dynamics_one(q, qd, tau, self._pk)
+        return super().forward_dynamics(q, qd, tau)
+
     def _forward(self, Q: np.ndarray, QD: np.ndarray, TAU: np.ndarray) -> np.ndarray:
         QDD = np.empty_like(Q)
-        S.forward_dynamics_batch(Q, QD, TAU, self._integrator_args, QDD)
+        if self.n_nodes is not None:
+            S.forward_dynamics_batch(Q, QD, TAU, self._integrator_args, QDD)
+        elif Q.shape[0] >= _PARALLEL_MIN_FD_ROWS and numba.get_num_threads() > 1:
+            CF.forward_dynamics_parallel(Q, QD, TAU, self._pk, QDD, numba.get_num_threads())
+        else:
+            CF.forward_dynamics_batch(Q, QD, TAU, self._pk, QDD)
         return QDD
 
     # ------------------------------------------------------------------ kinematics
