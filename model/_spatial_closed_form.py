@@ -39,7 +39,7 @@ import numpy as np
 from numba import njit, prange
 
 from octarm_gym.model._pcc_closed_form import ldl_solve
-from octarm_gym.model._pcc_kernels import STATUS_DEGENERATE, STATUS_NONFINITE, STATUS_OK
+from octarm_gym.model.integrator import in_chunks, no_load_forces, row_loop
 
 # packed per-section parameters, one row per section (see :func:`pack_params`)
 P_MASS, P_ROT, P_KE, P_KB, P_S0, P_DS, P_DK, P_GX, P_GY, P_GZ = range(10)
@@ -1196,72 +1196,15 @@ def terms_batch(Q, QD, pk, want_c, Mo, Ho, Co, Go, Bo, Eo, Vg, Ve) -> None:
                     Co[b, r, c] = h[r]
 
 
-@njit(cache=True, error_model="numpy")
-def _integrate_rows(Q, QD, TAU, pk, dt, n_steps, method, status, lo, hi) -> None:
-    """Rows ``lo..hi`` of :func:`integrate_batch`: RK4's four stages through one loop (one
-    compiled copy of :func:`accel`) with the weights ``1, 2, 2, 1``, or semi-implicit Euler."""
-    ndof = Q.shape[1]
-    ws = workspace(ndof)
-    X = np.empty((5, ndof))
-    a, qt, vt, sq, sv = X[0], X[1], X[2], X[3], X[4]
-    n_stages = 4 if method == 0 else 1
-    for b in range(lo, hi):
-        q = Q[b]
-        v = QD[b]
-        tau = TAU[b]
-        for _ in range(n_steps):
-            if status[b] != STATUS_OK:
-                break
-            ok = True
-            for r in range(ndof):
-                qt[r] = q[r]
-                vt[r] = v[r]
-                sq[r] = 0.0
-                sv[r] = 0.0
-            for stage in range(n_stages):
-                ok &= accel(qt, vt, tau, pk, ws, a)
-                if method != 0:  # semi-implicit Euler: velocity first, then the position
-                    for r in range(ndof):
-                        vt[r] = v[r] + dt * a[r]
-                        qt[r] = q[r] + dt * vt[r]
-                    break
-                w = 1.0 if stage == 0 or stage == 3 else 2.0
-                c = dt if stage == 2 else 0.5 * dt
-                for r in range(ndof):
-                    sq[r] += w * vt[r]
-                    sv[r] += w * a[r]
-                    qt[r] = q[r] + c * vt[r]
-                    vt[r] = v[r] + c * a[r]
-            if not ok:
-                status[b] = STATUS_DEGENERATE
-                break
-            if method == 0:
-                for r in range(ndof):
-                    qt[r] = q[r] + dt / 6.0 * sq[r]
-                    vt[r] = v[r] + dt / 6.0 * sv[r]
-            for r in range(ndof):
-                if not (math.isfinite(qt[r]) and math.isfinite(vt[r])):
-                    status[b] = STATUS_NONFINITE
-            if status[b] != STATUS_OK:
-                break
-            for r in range(ndof):
-                q[r] = qt[r]
-                v[r] = vt[r]
-
-
-@njit(cache=True, error_model="numpy")
-def integrate_batch(Q, QD, TAU, dt, n_steps, method, pk, status) -> None:
-    """Advance ``(Q, QD)`` in place by ``n_steps`` steps of ``dt`` under constant ``TAU``
-    (``method`` 0 = RK4, 1 = semi-implicit Euler). A row that turns non-finite or reaches a
-    non-PD mass matrix keeps its last finite state and is flagged in ``status``; rows with a
-    nonzero ``status`` on entry are not advanced."""
-    _integrate_rows(Q, QD, TAU, pk, dt, n_steps, method, status, 0, Q.shape[0])
+@njit(cache=True, _nrt=False, error_model="numpy")
+def integrate_rows(Q, QD, TAU, L, pk, dt, n_steps, method, status, APP, lo, hi, ws, X) -> None:
+    """RK4 / semi-implicit Euler of the closed-form kernel on rows ``lo..hi``: the ``row_loop`` of
+    :mod:`octarm_gym.model.integrator` with :func:`accel` (``ws``: :func:`workspace`)."""
+    row_loop(accel, no_load_forces, Q, QD, TAU, L, pk, dt, n_steps, method, status, APP, lo, hi, ws, X)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def integrate_parallel(Q, QD, TAU, dt, n_steps, method, pk, status, n_chunks) -> None:
-    """:func:`integrate_batch` over ``n_chunks`` contiguous row blocks in parallel."""
-    B = Q.shape[0]
-    for c in prange(n_chunks):
-        _integrate_rows(Q, QD, TAU, pk, dt, n_steps, method, status, c * B // n_chunks,
-                        (c + 1) * B // n_chunks)
+def integrate_parallel(Q, QD, TAU, L, pk, dt, n_steps, method, status, APP, n_chunks) -> None:
+    """:func:`integrate_rows` over ``n_chunks`` row blocks on numba threads."""
+    in_chunks(integrate_rows, workspace, Q, QD, TAU, L, pk, dt, n_steps, method, status, APP,
+              n_chunks)
