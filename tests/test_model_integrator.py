@@ -13,18 +13,27 @@ import pytest
 
 from octarm_gym.model import _pcc_closed_form as CF
 from octarm_gym.model import _pcc_kernels as K
+from octarm_gym.model import _spatial_closed_form as SCF
 from octarm_gym.model import _spatial_kernels as S
 from octarm_gym.model.dynamics import PlanarPCC
 from octarm_gym.model.integrator import NO_APPLIED, NO_LOADS
+from octarm_gym.model.spatial_dynamics import SpatialPCC
 
 
-@pytest.mark.parametrize("module", [CF, K, S], ids=lambda m: m.__name__.rsplit(".", 1)[-1])
+@pytest.mark.parametrize("module", [CF, K, S, SCF], ids=lambda m: m.__name__.rsplit(".", 1)[-1])
 def test_each_integrator_is_module_level_code_of_its_kernel_module(module):
     for name in ("integrate_rows", "integrate_parallel"):
         fn = getattr(module, name).py_func
         assert (fn.__module__, fn.__qualname__) == (module.__name__, name)
         # numba's cache locates and stamps a function by this file
         assert inspect.getsourcefile(fn) == module.__file__
+
+
+@pytest.mark.parametrize(("n_nodes", "module"), [(None, SCF), (4, S)])
+def test_the_spatial_model_integrates_with_its_kernel_modules_integrator(n_nodes, module):
+    arm = SpatialPCC(n_nodes=n_nodes)
+    assert arm._integrators == (module.integrate_rows, module.integrate_parallel,
+                                module.workspace)
 
 
 def _own_body(llvm: str, name: str) -> str:

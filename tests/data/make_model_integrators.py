@@ -23,7 +23,7 @@ def models() -> dict[str, object]:
     p = default_params()
     rot = p.replace(radius=[0.05, 0.04, 0.03], gravity=[0.0, -9.81])
     return {"closed_form": PlanarPCC(rot), "quadrature": PlanarPCC(rot, n_nodes=8),
-            "spatial": SpatialPCC(rot, gravity=np.array([1.0, -2.0, -9.81])),
+            "spatial": SpatialPCC(rot, gravity=np.array([1.0, -2.0, -9.81]), n_nodes=8),
             "appendix_d": AppendixDModel(p, g=9.81, require_pd=False)}
 
 
