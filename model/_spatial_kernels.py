@@ -29,7 +29,8 @@ import math
 import numpy as np
 from numba import njit
 
-from octarm_gym.model._pcc_kernels import STATUS_DEGENERATE, STATUS_NONFINITE, STATUS_OK, cholesky_solve
+from octarm_gym.model._pcc_kernels import cholesky_solve
+from octarm_gym.model.integrator import in_chunks, no_load_forces, row_loop
 
 _STUMPFF_BRANCH = 4.0   # x = a^2 below: series for c5, c6 and the downward recursion
 _STUMPFF_TERMS = 11     # truncation error < 1e-19 at x < 4
@@ -483,8 +484,10 @@ def elastic_terms(q, ke, kb, s0, B, E) -> float:
 
 
 @njit(cache=True)
-def accel(q, qd, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes, weights, ws, qdd) -> bool:
-    """``qdd = M^-1 (tau - C qd - G - B - E - D qd)``, thesis (3.3); False if ``M`` is not PD."""
+def accel(q, qd, tau, args, ws, qdd) -> bool:
+    """``qdd = M^-1 (tau - C qd - G - B - E - D qd)``, thesis (3.3); False if ``M`` is not PD.
+    ``args = (mass, inertia, gravity, ke, kb, s0, damping, nodes, weights)``."""
+    mass, inertia, gravity, ke, kb, s0, damping, nodes, weights = args
     M, h, Bv, Ev, L, rhs, G, C = ws[3]
     section_integrals(q, qd, mass, inertia, gravity, nodes, weights, M, h, G, C, False, ws)
     elastic_terms(q, ke, kb, s0, Bv, Ev)
@@ -493,14 +496,20 @@ def accel(q, qd, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes, weight
     return cholesky_solve(M, rhs, L, qdd)
 
 
+@njit(cache=True, _nrt=False)
+def integrate_rows(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi, ws, X) -> None:
+    """RK4 / semi-implicit Euler of the spatial model on rows ``lo..hi``: the ``row_loop`` of
+    :mod:`octarm_gym.model.integrator` with :func:`accel` (``ws``: :func:`workspace`)."""
+    row_loop(accel, no_load_forces, Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi, ws, X)
+
+
 @njit(cache=True)
-def forward_dynamics_batch(Q, QD, TAU, mass, inertia, gravity, ke, kb, s0, damping, nodes,
-                           weights, QDD) -> None:
-    """Batched forward dynamics; rows whose ``M`` is not PD get NaN accelerations."""
+def forward_dynamics_batch(Q, QD, TAU, args, QDD) -> None:
+    """Batched forward dynamics (``args`` as :func:`accel`); rows whose ``M`` is not PD get
+    NaN accelerations."""
     ws = alloc(Q.shape[1] // 3)
     for b in range(Q.shape[0]):
-        if not accel(Q[b], QD[b], TAU[b], mass, inertia, gravity, ke, kb, s0, damping, nodes,
-                     weights, ws, QDD[b]):
+        if not accel(Q[b], QD[b], TAU[b], args, ws, QDD[b]):
             QDD[b, :] = np.nan
 
 
@@ -551,78 +560,13 @@ def frames_batch(Q, P, R) -> None:
 
 
 @njit(cache=True)
-def _rk4(q, v, tau, dt, args, ws, st) -> int:
-    """One classical RK4 step in place; returns a status code."""
-    mass, inertia, gravity, ke, kb, s0, damping, nodes, weights = args
-    k1v, k2v, k3v, k4v, acc_q, qt, vt = st
-    ndof = q.shape[0]
-    ok = accel(q, v, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes, weights, ws, k1v)
-    for r in range(ndof):
-        acc_q[r] = v[r]
-        qt[r] = q[r] + 0.5 * dt * v[r]
-        vt[r] = v[r] + 0.5 * dt * k1v[r]
-    ok &= accel(qt, vt, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes, weights, ws, k2v)
-    for r in range(ndof):
-        acc_q[r] += 2.0 * vt[r]
-        qt[r] = q[r] + 0.5 * dt * vt[r]
-        vt[r] = v[r] + 0.5 * dt * k2v[r]
-    ok &= accel(qt, vt, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes, weights, ws, k3v)
-    for r in range(ndof):
-        acc_q[r] += 2.0 * vt[r]
-        qt[r] = q[r] + dt * vt[r]
-        vt[r] = v[r] + dt * k3v[r]
-    ok &= accel(qt, vt, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes, weights, ws, k4v)
-    if not ok:
-        return STATUS_DEGENERATE
-    for r in range(ndof):
-        acc_q[r] += vt[r]
-        qt[r] = q[r] + dt / 6.0 * acc_q[r]
-        vt[r] = v[r] + dt / 6.0 * (k1v[r] + 2.0 * k2v[r] + 2.0 * k3v[r] + k4v[r])
-    return _commit(q, v, qt, vt)
+def workspace(ndof: int):
+    """The workspace of :func:`accel` for ``ndof = 3n``."""
+    return alloc(ndof // 3)
 
 
-@njit(cache=True)
-def _euler(q, v, tau, dt, args, ws, st) -> int:
-    """One semi-implicit Euler step in place (velocity first, then position with it)."""
-    mass, inertia, gravity, ke, kb, s0, damping, nodes, weights = args
-    a, _, _, _, _, qt, vt = st
-    if not accel(q, v, tau, mass, inertia, gravity, ke, kb, s0, damping, nodes, weights, ws, a):
-        return STATUS_DEGENERATE
-    for r in range(q.shape[0]):
-        vt[r] = v[r] + dt * a[r]
-        qt[r] = q[r] + dt * vt[r]
-    return _commit(q, v, qt, vt)
-
-
-@njit(cache=True, inline="always")
-def _commit(q, v, qt, vt) -> int:
-    """Copy the trial state into ``(q, v)`` if it is finite."""
-    for r in range(q.shape[0]):
-        if not (math.isfinite(qt[r]) and math.isfinite(vt[r])):
-            return STATUS_NONFINITE
-    for r in range(q.shape[0]):
-        q[r] = qt[r]
-        v[r] = vt[r]
-    return STATUS_OK
-
-
-@njit(cache=True)
-def integrate_batch(Q, QD, TAU, dt, n_steps, method, args, status) -> None:
-    """Advance ``(Q, QD)`` in place by ``n_steps`` steps of ``dt`` under constant ``TAU``
-    (``method`` 0 = RK4, 1 = semi-implicit Euler). A row that turns non-finite or reaches a
-    non-PD mass matrix keeps its last finite state and is flagged in ``status``."""
-    ndof = Q.shape[1]
-    ws = alloc(ndof // 3)
-    st = (np.empty(ndof), np.empty(ndof), np.empty(ndof), np.empty(ndof), np.empty(ndof),
-          np.empty(ndof), np.empty(ndof))
-    for b in range(Q.shape[0]):
-        if status[b] != STATUS_OK:
-            continue
-        for _ in range(n_steps):
-            if method == 0:
-                code = _rk4(Q[b], QD[b], TAU[b], dt, args, ws, st)
-            else:
-                code = _euler(Q[b], QD[b], TAU[b], dt, args, ws, st)
-            if code != STATUS_OK:
-                status[b] = code
-                break
+@njit(cache=True, parallel=True)
+def integrate_parallel(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, n_chunks) -> None:
+    """:func:`integrate_rows` over ``n_chunks`` row blocks on numba threads."""
+    in_chunks(integrate_rows, workspace, Q, QD, TAU, L, args, dt, n_steps, method, status, APP,
+              n_chunks)

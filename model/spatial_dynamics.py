@@ -30,10 +30,9 @@ from octarm_gym.model.batching import broadcast_batch
 from octarm_gym.model.dynamics import (
     _PARALLEL_MIN_FD_ROWS,
     _PARALLEL_MIN_STEP_WORK,
-    _is_state,
     gauss_legendre_unit,
 )
-from octarm_gym.model.lagrangian import LagrangianModel
+from octarm_gym.model.lagrangian import LagrangianModel, is_state
 from octarm_gym.model.params import PlanarParams, default_params
 from octarm_gym.model.spatial_kinematics import from_curvature_vector, to_curvature_vector
 
@@ -111,8 +110,13 @@ class SpatialPCC(LagrangianModel):
         self._args = (np.ascontiguousarray(p.mass), np.ascontiguousarray(p.radius ** 2 / 4.0),
                       np.ascontiguousarray(g), np.ascontiguousarray(p.ke),
                       np.ascontiguousarray(p.kb), np.ascontiguousarray(p.s0))
-        self._kernel_args = (self._pk if self.n_nodes is None
-                             else self._args + (self._damping, self._nodes, self._weights))
+        if self.n_nodes is None:
+            self._integrators = (CF.integrate_rows, CF.integrate_parallel, CF.workspace)
+            self._integrator_args = self._pk
+            self._parallel_min_step_work = _PARALLEL_MIN_STEP_WORK
+        else:
+            self._integrators = (S.integrate_rows, S.integrate_parallel, S.workspace)
+            self._integrator_args = self._args + (self._damping, self._nodes, self._weights)
         self._n = n
 
     @property
@@ -165,36 +169,23 @@ class SpatialPCC(LagrangianModel):
         return out
 
     def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """Accelerations ``xdd = M^-1 (tau - C xd - G - B - E - D xd)``, ``(..., 3n)``; NaN rows
-        where ``M`` is not positive definite (e.g. ``s <= 0``)."""
-        if _is_state(q, self.n_dof) and _is_state(qd, self.n_dof) and _is_state(tau, self.n_dof):
-            if self.n_nodes is None:  # one state: one compiled call
-                return CF.forward_dynamics_one(q, qd, tau, self._pk)
-            return self._forward(q[None], qd[None], tau[None])[0]  # one state: no broadcasting
+        """As :meth:`LagrangianModel.forward_dynamics`; one float64 state ``(3n,)`` of the
+        closed-form kernel is one compiled call. NaN rows where ``M`` is not positive definite
+        (e.g. ``s <= 0``)."""
+        n = self.n_dof
+        if self.n_nodes is None and is_state(q, n) and is_state(qd, n) and is_state(tau, n):
+            return CF.forward_dynamics_one(q, qd, tau, self._pk)
         return super().forward_dynamics(q, qd, tau)
 
     def _forward(self, Q: np.ndarray, QD: np.ndarray, TAU: np.ndarray) -> np.ndarray:
         QDD = np.empty_like(Q)
-        if self.n_nodes is None:
-            if Q.shape[0] >= _PARALLEL_MIN_FD_ROWS and numba.get_num_threads() > 1:
-                CF.forward_dynamics_parallel(Q, QD, TAU, self._pk, QDD, numba.get_num_threads())
-            else:
-                CF.forward_dynamics_batch(Q, QD, TAU, self._pk, QDD)
-            return QDD
-        mass, inertia, g, ke, kb, s0 = self._args
-        S.forward_dynamics_batch(Q, QD, TAU, mass, inertia, g, ke, kb, s0, self._damping,
-                                 self._nodes, self._weights, QDD)
-        return QDD
-
-    def _integrate(self, Q, QD, TAU, dt, n_steps, method, status) -> None:
         if self.n_nodes is not None:
-            S.integrate_batch(Q, QD, TAU, dt, n_steps, method, self._kernel_args, status)
-        elif (Q.shape[0] > 1 and Q.shape[0] * n_steps >= _PARALLEL_MIN_STEP_WORK
-              and numba.get_num_threads() > 1):
-            CF.integrate_parallel(Q, QD, TAU, dt, n_steps, method, self._pk, status,
-                                  min(Q.shape[0], numba.get_num_threads()))
+            S.forward_dynamics_batch(Q, QD, TAU, self._integrator_args, QDD)
+        elif Q.shape[0] >= _PARALLEL_MIN_FD_ROWS and numba.get_num_threads() > 1:
+            CF.forward_dynamics_parallel(Q, QD, TAU, self._pk, QDD, numba.get_num_threads())
         else:
-            CF.integrate_batch(Q, QD, TAU, dt, n_steps, method, self._pk, status)
+            CF.forward_dynamics_batch(Q, QD, TAU, self._pk, QDD)
+        return QDD
 
     # ------------------------------------------------------------------ kinematics
     def points(self, x: np.ndarray, sections: np.ndarray, us: np.ndarray,
