@@ -141,8 +141,9 @@ def test_a_bad_trained_entry_is_one_line_before_any_episode(tmp_path, capsys, tr
 
 
 def test_the_shipped_agents_are_complete_runs_the_packaged_config_ranks():
-    """Every agent of the packaged config's ``trained`` list is a shipped, finished run with
-    its model, normalization statistics and training curve."""
+    """Every agent of the packaged config's ``trained`` list is a shipped run with its model,
+    normalization statistics and training curve: a finished run, or the best (validation)
+    checkpoint of a stopped one, which its ``run.json`` records as shipped."""
     from octarm_gym.agents.run_dir import RunDir
     from octarm_gym.agents.zoo import ZOO_DIR, shipped_names
     from octarm_gym.apps.leaderboard.config import load_config
@@ -154,6 +155,9 @@ def test_the_shipped_agents_are_complete_runs_the_packaged_config_ranks():
     for path in cfg.trained:
         run = RunDir(path)
         assert run.path.parent == ZOO_DIR and run.path.name in names
-        assert run.read_info()["status"] == "finished"
+        info = run.read_info()
+        shipped = info.get("shipped") or {}
+        assert info["status"] == "finished" or (
+            shipped.get("checkpoint") == "best" and shipped.get("step")), (run.path, info["status"])
         for name in ("model.zip", "vecnormalize.pkl", "config.yml", "training_curve.png"):
             assert (run.path / name).is_file(), (run.path, name)
