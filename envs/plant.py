@@ -110,7 +110,7 @@ class PlantSide:
         factors = self._draw_factors(b, rng)
         self._plants[b] = self._make_model(self._plant_base.scaled(**factors))
         if self.control_period is not None:
-            self.control_period.set_plant(b, self._plants[b])
+            self.control_period.set_plant(b, self._plants[b])  # type: ignore[arg-type]
 
     def _plant_step(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, n_steps: int,
                     rows: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

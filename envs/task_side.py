@@ -132,7 +132,7 @@ class TaskSide:
             reasons, terminated = self._limit_reasons(
                 np.zeros(self.B, dtype=np.int64) if status is None else status)
         truncated = self.steps >= self.max_steps
-        if np.count_nonzero(reasons):  # (count_nonzero: ~4x cheaper than .any() here)
+        if np.count_nonzero(reasons):  # type: ignore[arg-type]  # (~4x cheaper than .any())
             truncated &= ~terminated
         metrics = self._metrics()
         reward = self._reward(a, metrics, terminated)

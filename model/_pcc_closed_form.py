@@ -440,7 +440,7 @@ def accel(q, qd, tau, pk, ws, qdd) -> bool:
     return _ldl6(M, h, qdd) if q.shape[0] == 6 else ldl_solve(M, h, W, qdd)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False)  # type: ignore[call-overload]
 def integrate_rows(Q, QD, TAU, L, pk, dt, n_steps, method, status, APP, lo, hi, ws, X) -> None:
     """RK4 / semi-implicit Euler of the closed-form kernel on rows ``lo..hi``: the ``row_loop`` of
     :mod:`octarm_gym.model.integrator` with :func:`accel` (``ws``: :func:`workspace`)."""

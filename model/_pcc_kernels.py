@@ -460,7 +460,7 @@ def accel_state(q, qd, tau, args, ws, qdd) -> bool:
                   qdd)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False)  # type: ignore[call-overload]
 def integrate_rows(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi, ws, X) -> None:
     """RK4 / semi-implicit Euler of the reference kernel on rows ``lo..hi``: the ``row_loop`` of
     :mod:`octarm_gym.model.integrator` with :func:`accel_state` (``ws``: :func:`workspace`)."""

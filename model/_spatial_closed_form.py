@@ -899,7 +899,7 @@ def sweep(q: np.ndarray, x: np.ndarray, y: np.ndarray, pk: np.ndarray, mode: int
             c = kx / k
             sn = ky / k
         else:
-            c = 1.0
+            c = 1.0  # type: ignore[assignment]
             sn = 0.0
         th = s * k
         sd = x[own]
@@ -1196,7 +1196,7 @@ def terms_batch(Q, QD, pk, want_c, Mo, Ho, Co, Go, Bo, Eo, Vg, Ve) -> None:
                     Co[b, r, c] = h[r]
 
 
-@njit(cache=True, _nrt=False, error_model="numpy")
+@njit(cache=True, _nrt=False, error_model="numpy")  # type: ignore[call-overload]
 def integrate_rows(Q, QD, TAU, L, pk, dt, n_steps, method, status, APP, lo, hi, ws, X) -> None:
     """RK4 / semi-implicit Euler of the closed-form kernel on rows ``lo..hi``: the ``row_loop`` of
     :mod:`octarm_gym.model.integrator` with :func:`accel` (``ws``: :func:`workspace`)."""

@@ -496,7 +496,7 @@ def accel(q, qd, tau, args, ws, qdd) -> bool:
     return cholesky_solve(M, rhs, L, qdd)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False)  # type: ignore[call-overload]
 def integrate_rows(Q, QD, TAU, L, args, dt, n_steps, method, status, APP, lo, hi, ws, X) -> None:
     """RK4 / semi-implicit Euler of the spatial model on rows ``lo..hi``: the ``row_loop`` of
     :mod:`octarm_gym.model.integrator` with :func:`accel` (``ws``: :func:`workspace`)."""

@@ -223,7 +223,7 @@ def dependency_stamp() -> tuple[tuple[float, int], ...]:
     closed-form kernel they call, the integrator templates it inlines and the modules whose
     constants they read."""
     return tuple((st.st_mtime, st.st_size) for st in
-                 (os.stat(m.__file__) for m in (CF, K, integrator, actuation)))
+                 (os.stat(m.__file__) for m in (CF, K, integrator, actuation)))  # type: ignore[arg-type]
 
 
 def _stale_with_dependencies() -> None:
@@ -284,8 +284,8 @@ class ControlPeriod:
         ``(B, n, 2)`` (recomputed when ``dt`` or the lags change)."""
         key = (dt, None if time_constant is None else time_constant.tobytes())
         if key != self._lag_key:
-            e, m = self.act.lag_coefficients(dt, time_constant)
-            shape = (self.B, self.act.n, 1)
+            e, m = self.act.lag_coefficients(dt, time_constant)  # type: ignore[union-attr]
+            shape = (self.B, self.act.n, 1)  # type: ignore[union-attr]
             self._lag_em = np.concatenate([np.broadcast_to(e, shape), np.broadcast_to(m, shape)],
                                           axis=2)
             self._lag_key = key
@@ -319,10 +319,11 @@ class ControlPeriod:
         if pressure is None or pressure.dtype != np.float64:
             raise TypeError("pneumatic ControlPeriod.run needs the float64 pressures (B, n, 3)")
         applied = np.empty_like(q)
-        args = (q, qd, pressure, tau, rows, self._pks, self._plant_of_row, self._ac,
+        args = (q, qd, pressure, tau, rows,  # type: ignore[assignment]
+                self._pks, self._plant_of_row, self._ac,
                 self._no_gain if gain is None else np.asarray(gain, dtype=np.float64),
                 self._lag(dt, time_constant), float(dt), int(n_steps), status, applied)
-        _pneumatic_parallel(*args, chunks) if chunks else _pneumatic_serial(*args)
+        _pneumatic_parallel(*args, chunks) if chunks else _pneumatic_serial(*args)  # type: ignore[call-arg]
         return applied, status
 
 

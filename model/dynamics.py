@@ -109,7 +109,7 @@ class PlanarPCC(LagrangianModel):
     def _forward(self, Q: np.ndarray, QD: np.ndarray, TAU: np.ndarray) -> np.ndarray:
         QDD = np.empty_like(Q)
         if self.n_nodes is not None:
-            K.forward_dynamics_batch(Q, QD, TAU, *self._integrator_args, QDD)
+            K.forward_dynamics_batch(Q, QD, TAU, *self._integrator_args, QDD)  # type: ignore[call-arg, misc]
         elif Q.shape[0] >= _PARALLEL_MIN_FD_ROWS and numba.get_num_threads() > 1:
             CF.forward_dynamics_parallel(Q, QD, TAU, self._pk, QDD, numba.get_num_threads())
         else:
@@ -155,7 +155,7 @@ class PlanarPCC(LagrangianModel):
         if L.ndim < 3 or L.shape[-2:] != (n, 2):
             raise ValueError(f"loads must have shape (..., n_steps, {n}, 2), got {L.shape}")
         tau = np.zeros(self.n_dof) if tau is None else tau
-        return self._run(q, qd, tau, L, dt, L.shape[-3], method)
+        return self._run(q, qd, tau, L, dt, L.shape[-3], method)  # type: ignore[return-value]
 
 
 def section_load_forces(q: np.ndarray, loads: np.ndarray) -> np.ndarray:

@@ -106,7 +106,7 @@ class LagrangianModel:
                    status: np.ndarray) -> None:
         """Advance ``Q, QD`` in place with the compiled integrator (per-step loads ``L``, their
         mean applied force into ``APP``); flag failing rows in ``status``, never raise."""
-        rows, parallel, _ = self._integrators
+        rows, parallel, _ = self._integrators  # type: ignore[misc]
         B = Q.shape[0]
         work = self._parallel_min_step_work
         threads = numba.get_num_threads()
@@ -122,7 +122,8 @@ class LagrangianModel:
         call holds the GIL to its end, so a model never runs two at a time)."""
         ws = self.__dict__.get("_ws")
         if ws is None:
-            ws = self._ws = (self._integrators[2](self.n_dof), loop_workspace(self.n_dof))
+            ws = self._ws = (self._integrators[2](self.n_dof),  # type: ignore[index]
+                             loop_workspace(self.n_dof))
         return ws
 
     # ------------------------------------------------------------------ terms
