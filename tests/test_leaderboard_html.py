@@ -152,7 +152,7 @@ def test_learned_rows_name_residual_target_and_actuation():
     kinds = lb_html.policy_kinds(meta)
     assert kinds["zero"] == "floor"
     assert kinds["ppo_residual_tracking_rig"] == (
-        "learned: PPO, residual to computed_torque_pd (scale 0.2), pneumatic actuation")
+        "learned: PPO, residual to computed_torque_pid (scale 0.2), pneumatic actuation")
     assert kinds["ppo_tracking"] == "learned: PPO, direct action (not residual), torque actuation"
 
 

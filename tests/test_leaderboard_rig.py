@@ -133,7 +133,13 @@ def test_rig_cells_take_the_rig_settings_and_at_most_its_episodes():
     by = {sc: [s for s in plan.specs if s.scenario == sc] for sc in ("nominal", "rig")}
     assert len(by["nominal"]) == cap + 2 and len(by["rig"]) == cap
     # the calibration's policy_defaults, as octarm deploy applies them
-    assert by["rig"][0].overrides == {"boundary_layer_factor": 3.0}
+    from octarm_gym.hardware.calibration import load_calibration
+
+    # the rig cell runs the calibration's policy_defaults (the boundary layer's factor 3 and
+    # the plant-error feedback), the nominal cell the baseline's own YAML
+    assert by["rig"][0].overrides == load_calibration().policy_overrides(
+        "sliding_mode_boundary_layer")
+    assert by["rig"][0].overrides["boundary_layer_factor"] == 3.0
     assert by["nominal"][0].overrides == {}
 
 
